@@ -1,0 +1,68 @@
+// Actors: model entities with their own state and event handler.
+//
+// A model derives from Actor<State>. Everything that changes while the simulation runs must live
+// in `state` (the kernel saves and restores it on rollback); other members are configuration fixed
+// before the run. A handler touches nothing but its own actor's state and the Context.
+#pragma once
+
+#include <cereal/archives/binary.hpp>
+#include <cstdint>
+#include <type_traits>
+
+#include "uavwarp/event.hpp"
+#include "uavwarp/rng.hpp"
+#include "uavwarp/state.hpp"
+
+namespace uavwarp {
+
+class Context;
+
+class ActorBase {
+ public:
+  virtual ~ActorBase() = default;
+
+  // Called once at time 0 before any event, in actor-id order; may send the initial events.
+  virtual void init(Context&) {}
+  virtual void on_event(Context& ctx, const Event& ev) = 0;
+
+  ActorId id() const noexcept { return id_; }
+
+  // State saving, implemented by Actor<State>.
+  virtual void save_state(StateWriter& w) const = 0;
+  virtual void restore_state(StateReader& r) = 0;
+  virtual std::size_t state_size_hint() const = 0;
+
+  // ---- kernel-owned part of the saved state ----
+  ActorId id_ = 0;
+  std::uint64_t send_seq_ = 0;  // tie-break key of the next send
+  Rng rng_;                     // counter saved with the state
+};
+
+template <class State>
+class Actor : public ActorBase {
+ public:
+  static_assert(std::is_default_constructible_v<State>);
+  State state{};
+
+  static constexpr bool kTriviallySaved = std::is_trivially_copyable_v<State>;
+
+  void save_state(StateWriter& w) const final {
+    if constexpr (kTriviallySaved) {
+      w.write(&state, sizeof(State));
+    } else {
+      cereal::BinaryOutputArchive ar(w.stream());
+      ar(state);
+    }
+  }
+  void restore_state(StateReader& r) final {
+    if constexpr (kTriviallySaved) {
+      r.read(&state, sizeof(State));
+    } else {
+      cereal::BinaryInputArchive ar(r.stream());
+      ar(state);
+    }
+  }
+  std::size_t state_size_hint() const final { return sizeof(State); }
+};
+
+}  // namespace uavwarp

@@ -1,0 +1,57 @@
+// The interface a model implements so that any executor can run it.
+#pragma once
+
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "uavwarp/actor.hpp"
+#include "uavwarp/event.hpp"
+
+namespace uavwarp {
+
+// One record a handler emitted through Context::emit, delivered once its event has committed.
+struct OutputRecord {
+  EventKey key;  // the emitting event (records arrive in increasing key order)
+  ActorId actor;
+  ChannelId channel;
+  std::span<const std::byte> bytes;
+
+  template <class R>
+  const R& as() const noexcept {
+    return *reinterpret_cast<const R*>(bytes.data());
+  }
+};
+
+class Model {
+ public:
+  virtual ~Model() = default;
+
+  virtual std::string_view name() const = 0;
+  // Every actor, indexed by ActorId (actors()[i]->id() == i). The model owns them.
+  virtual std::span<ActorBase* const> actors() = 0;
+  // The smallest delay any send uses: lock-step mode advances in windows of this size.
+  virtual Time lookahead() const = 0;
+  virtual std::string message_name(MsgType type) const { return "type " + std::to_string(type); }
+
+  // An optional partitioner of the model's own (e.g. spatial): actor -> LP in [0, lps).
+  // Empty means "use the kernel's".
+  virtual std::vector<LpId> partition(LpId lps) const {
+    (void)lps;
+    return {};
+  }
+
+  // Called once before the run with the output directory (empty: no directory was asked for).
+  // Files are opened here and written only from on_commit/finish.
+  virtual void open_outputs(const std::string& out_dir) { (void)out_dir; }
+
+  // Commit hook: records emitted by committed events, in committed-event order. Runs on one
+  // thread at a time, so the model may write files from here.
+  virtual void on_commit(const OutputRecord& record) { (void)record; }
+  // After the last commit: the model may close its outputs and contribute a digest of its
+  // final state to the fingerprint (0 = none).
+  virtual std::uint64_t finish() { return 0; }
+};
+
+}  // namespace uavwarp

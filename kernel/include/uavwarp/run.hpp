@@ -1,0 +1,82 @@
+// Running a model: options, statistics, the one entry point.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "uavwarp/event.hpp"
+#include "uavwarp/model.hpp"
+
+namespace uavwarp {
+
+enum class Mode { sequential, lockstep, optimistic };
+enum class Partitioning { block, round_robin, model };
+
+std::string_view to_string(Mode m);
+std::string_view to_string(Partitioning p);
+
+struct RunOptions {
+  Mode mode = Mode::sequential;
+  unsigned threads = 1;  // worker threads; 0 = all hardware threads
+  unsigned lps = 0;      // logical processes; 0 = automatic
+  Time end_time = 100.0; // events with time < end_time are executed
+  std::uint64_t seed = 1;
+  Partitioning partition = Partitioning::block;
+  // Optimistic knobs.
+  unsigned checkpoint_interval = 1;  // χ: save state every χ events per LP; 0 = adaptive
+  double window = 0.0;               // execute only events below GVT + window; 0 = unbounded
+  double memory_mb = 0.0;            // throttle optimism at this budget; 0 = unlimited
+  unsigned gvt_interval = 4096;      // events a worker processes between GVT rounds
+  // Reporting.
+  bool progress = false;        // a progress line on stderr about once a second
+  std::string profile_path;     // --profile CSV; empty = none
+  std::string message_log_path; // committed message log; empty = none
+};
+
+struct LpStats {
+  std::uint64_t committed = 0;
+  std::uint64_t processed = 0;
+  std::uint64_t rolled_back = 0;
+  std::uint64_t rollbacks = 0;
+};
+
+struct RunStats {
+  std::string model;
+  Mode mode = Mode::sequential;
+  unsigned threads = 1;
+  unsigned lps = 1;
+  std::uint64_t actors = 0;
+  std::uint64_t seed = 0;
+  Time end_time = 0;
+  std::uint64_t events_committed = 0;
+  std::uint64_t events_processed = 0;
+  std::uint64_t events_rolled_back = 0;
+  std::uint64_t rollbacks = 0;
+  std::uint64_t primary_rollbacks = 0;
+  std::uint64_t secondary_rollbacks = 0;
+  std::uint64_t anti_messages = 0;
+  std::uint64_t gvt_rounds = 0;
+  std::uint64_t throttle_rounds = 0;
+  double efficiency = 1.0;
+  double wall_seconds = 0;
+  double committed_events_per_second = 0;
+  double peak_rss_mb = 0;
+  std::uint64_t fingerprint = 0;
+  std::vector<LpStats> per_lp;
+};
+
+// A model error found while running (a committed event broke a rule), or a run that cannot
+// progress (memory budget). Reported by the CLI with exit code 3.
+class RunError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Runs the model to options.end_time in the chosen mode. Throws RunError on a model error.
+RunStats run(Model& model, const RunOptions& options);
+
+std::string stats_json(const RunStats& stats);
+
+}  // namespace uavwarp

@@ -1,0 +1,109 @@
+// Committed output from several workers, merged into one stream in event-key order.
+//
+// Each worker hands over batches of records it committed below some GVT; a worker's batches are
+// sorted and increasing. The merger may deliver a record only once every worker has reported a
+// GVT above it, so it keeps what it cannot deliver yet.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include "executor.hpp"
+#include "uavwarp/model.hpp"
+
+namespace uavwarp::detail {
+
+// How a record sits in a byte buffer: this header, then `len` bytes, padded to 8.
+struct RecordHeader {
+  EventKey key;
+  ActorId actor;
+  ChannelId channel;
+  std::uint16_t unused = 0;
+  std::uint32_t len;
+  std::uint32_t unused2 = 0;
+};
+static_assert(sizeof(RecordHeader) % 8 == 0);
+
+inline std::size_t record_span(std::uint32_t len) {
+  return sizeof(RecordHeader) + ((len + 7u) & ~std::size_t{7});
+}
+
+inline void append_record(std::vector<std::byte>& buf, const RecordHeader& h, const std::byte* data) {
+  const std::size_t at = buf.size();
+  buf.resize(at + record_span(h.len));
+  std::memcpy(buf.data() + at, &h, sizeof h);
+  if (h.len) std::memcpy(buf.data() + at + sizeof h, data, h.len);
+}
+
+// A run of records in key order.
+struct RecordBatch {
+  std::vector<std::byte> data;
+  std::vector<std::uint64_t> order;  // offsets into data, sorted by key
+  void clear() {
+    data.clear();
+    order.clear();
+  }
+  const RecordHeader& header(std::size_t i) const {
+    return *reinterpret_cast<const RecordHeader*>(data.data() + order[i]);
+  }
+};
+
+class CommitMerger {
+ public:
+  explicit CommitMerger(std::size_t sources) : pending_(sources), next_(sources, 0) {}
+
+  // Appends a sorted batch from `source`.
+  void add(std::size_t source, const RecordBatch& b) {
+    auto& p = pending_[source];
+    const std::uint64_t base = p.data.size();
+    p.data.insert(p.data.end(), b.data.begin(), b.data.end());
+    for (std::uint64_t off : b.order) p.order.push_back(base + off);
+  }
+
+  // Delivers, in key order, every record with time < bound.
+  void deliver_below(Time bound, CommitSink& sink) {
+    for (;;) {
+      std::size_t best = pending_.size();
+      for (std::size_t s = 0; s < pending_.size(); ++s) {
+        if (next_[s] >= pending_[s].order.size()) continue;
+        const auto& h = pending_[s].header(next_[s]);
+        if (!(h.key.time < bound)) continue;
+        if (best == pending_.size() || h.key < pending_[best].header(next_[best]).key) best = s;
+      }
+      if (best == pending_.size()) break;
+      const auto& p = pending_[best];
+      const auto& h = p.header(next_[best]);
+      const std::byte* bytes = p.data.data() + p.order[next_[best]] + sizeof(RecordHeader);
+      sink.deliver({h.key, h.actor, h.channel, {bytes, h.len}});
+      ++next_[best];
+    }
+    compact();
+  }
+
+ private:
+  void compact() {
+    for (std::size_t s = 0; s < pending_.size(); ++s) {
+      auto& p = pending_[s];
+      const std::size_t done = next_[s];
+      if (done == 0) continue;
+      if (done == p.order.size()) {
+        p.clear();
+      } else if (done * 2 >= p.order.size()) {
+        const std::uint64_t cut = p.order[done];
+        p.data.erase(p.data.begin(), p.data.begin() + static_cast<std::ptrdiff_t>(cut));
+        p.order.erase(p.order.begin(), p.order.begin() + static_cast<std::ptrdiff_t>(done));
+        for (auto& o : p.order) o -= cut;
+      } else {
+        continue;
+      }
+      next_[s] = 0;
+    }
+  }
+
+  std::vector<RecordBatch> pending_;
+  std::vector<std::size_t> next_;
+};
+
+}  // namespace uavwarp::detail

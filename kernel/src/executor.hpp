@@ -1,0 +1,105 @@
+// What every executor shares: the resolved run setup, the fingerprint, committed-output delivery,
+// progress reporting. Internal to the kernel.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "uavwarp/digest.hpp"
+#include "uavwarp/model.hpp"
+#include "uavwarp/run.hpp"
+
+namespace uavwarp::detail {
+
+// The reserved channel that carries the committed message log through the output path.
+inline constexpr ChannelId kMessageLogChannel = 0xFFFF;
+struct MessageLogRecord {
+  ActorId dst;
+  MsgType type;
+};
+
+struct Setup {
+  Model& model;
+  RunOptions options;
+  std::span<ActorBase* const> actors;
+  unsigned threads = 1;
+  unsigned lps = 1;
+  std::vector<LpId> lp_of;  // actor -> LP
+  bool message_log = false;
+};
+
+Setup prepare(Model& model, const RunOptions& options);
+
+// Per-actor digests of the committed event sequence. Each actor's entry is written only by the
+// thread that owns the actor, in the actor's committed order.
+class Fingerprint {
+ public:
+  explicit Fingerprint(std::size_t actors) : digest_(actors, 0x6a09e667f3bcc908ULL), count_(actors) {}
+  void commit(const Event& e) noexcept {
+    const ActorId a = e.dst_;
+    std::uint64_t h = digest_[a];
+    h = mix64(h ^ std::bit_cast<std::uint64_t>(e.key_.time));
+    h = mix64(h ^ (static_cast<std::uint64_t>(e.type_) << 32 | e.key_.src));
+    h = mix64(h ^ e.digest_);
+    digest_[a] = h;
+    ++count_[a];
+  }
+  std::uint64_t combine(std::uint64_t model_digest) const noexcept {
+    Digest d;
+    for (std::size_t a = 0; a < digest_.size(); ++a) d.add(std::uint64_t{a}).add(count_[a]).add(digest_[a]);
+    return d.add(model_digest).value();
+  }
+
+ private:
+  std::vector<std::uint64_t> digest_;
+  std::vector<std::uint64_t> count_;
+};
+
+// Delivers committed records to the model (and the message log) in key order.
+class CommitSink {
+ public:
+  CommitSink(Model& model, const std::string& message_log_path);
+  ~CommitSink();
+  CommitSink(const CommitSink&) = delete;
+  CommitSink& operator=(const CommitSink&) = delete;
+  void deliver(const OutputRecord& r);
+
+ private:
+  Model& model_;
+  std::FILE* log_ = nullptr;
+  std::vector<char> buf_;
+};
+
+// A line on stderr about once a second.
+class Progress {
+ public:
+  Progress(bool enabled, std::string_view mode, Time end);
+  // gvt: committed virtual time; processed/committed: totals so far.
+  void maybe_print(Time gvt, std::uint64_t committed, std::uint64_t processed);
+  void finish();
+  bool due() const;
+
+ private:
+  bool enabled_;
+  std::string mode_;
+  Time end_;
+  std::chrono::steady_clock::time_point start_, last_;
+  std::uint64_t last_committed_ = 0;
+  bool printed_ = false;
+};
+
+double peak_rss_mb();
+double seconds_since(std::chrono::steady_clock::time_point t0);
+
+RunStats run_sequential(Setup& setup);
+RunStats run_lockstep(Setup& setup);
+RunStats run_optimistic(Setup& setup);
+
+// Fills the fields common to all modes.
+void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::time_point t0);
+
+}  // namespace uavwarp::detail

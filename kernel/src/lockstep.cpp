@@ -1,0 +1,232 @@
+// The lock-step executor: the paper's Simulation Control Manager as a conservative baseline.
+//
+// Virtual time advances in windows one lookahead wide. Inside a window no event can affect
+// another LP's window (every send is at least one lookahead away), so the workers run their LPs'
+// events in parallel, then meet at a barrier, exchange the messages they sent each other, and
+// start the next window at the earliest pending time. Nothing is ever rolled back.
+#include <boost/fiber/barrier.hpp>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <thread>
+
+#include "commit_merge.hpp"
+#include "event_pool.hpp"
+#include "executor.hpp"
+#include "pending_set.hpp"
+#include "uavwarp/context.hpp"
+
+namespace uavwarp::detail {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Shared;
+
+class Worker final : public Engine {
+ public:
+  Worker(Shared& sh, unsigned id);
+
+  Event* allocate(std::size_t payload) override { return pool_.allocate(payload); }
+  void send(Event* e, Time delay) override;
+  void emit(ChannelId ch, std::span<const std::byte> bytes) override {
+    const RecordHeader h{*cur_key_, cur_actor_, ch, 0, static_cast<std::uint32_t>(bytes.size())};
+    records_.order.push_back(records_.data.size());
+    append_record(records_.data, h, bytes.data());
+  }
+  void fail(std::string message) override {
+    if (!error_ || *cur_key_ < error_->first) error_ = std::make_pair(*cur_key_, std::move(message));
+  }
+
+  void init_actor(ActorId a);
+  void run();
+  void release_all();
+  // Moves what the other workers sent this worker into its pending set.
+  void take_inbound();
+
+  // Read by others only between the two barriers of a window.
+  std::vector<std::vector<Event*>> outbox;  // per destination worker
+  RecordBatch records_;
+  std::optional<std::pair<EventKey, std::string>> error_;
+  double next_time = kInf;
+  std::uint64_t committed = 0;
+
+ private:
+  void process_window(Time window_end);
+
+  Shared& sh_;
+  unsigned id_;
+  Context ctx_;
+  EventPool pool_;
+  PendingSet heap_;
+  const EventKey* cur_key_ = nullptr;
+  ActorId cur_actor_ = 0;
+};
+
+struct Shared {
+  Shared(Setup& s, CommitSink& k)
+      : setup(s), sink(k), fp(s.actors.size()), barrier(s.threads), per_lp(s.lps) {}
+  Setup& setup;
+  CommitSink& sink;
+  Fingerprint fp;
+  // Boost.Fiber's barrier: it parks the waiting thread's fiber scheduler instead of spinning, so
+  // T workers on fewer cores do not burn the cores the others need.
+  boost::fibers::barrier barrier;
+  std::vector<std::unique_ptr<Worker>> workers;
+  std::vector<unsigned> worker_of_lp;
+  std::vector<LpStats> per_lp;  // entry l written only by the worker owning LP l
+  std::atomic<bool> failed{false};
+  std::optional<std::string> failure;  // written by worker 0 between barriers
+  std::uint64_t windows = 0;
+};
+
+Worker::Worker(Shared& sh, unsigned id)
+    : outbox(sh.setup.threads), sh_(sh), id_(id), ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())) {}
+
+void Worker::send(Event* e, Time delay) {
+  const Time la = sh_.setup.model.lookahead();
+  if (delay < la) {
+    const ActorId src = cur_actor_;
+    const std::string type = sh_.setup.model.message_name(e->type_);
+    pool_.release(e);
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "lock-step mode: actor %u sent a '%s' message with delay %.17g, below the model's "
+                  "lookahead %.17g (at time %.17g)",
+                  src, type.c_str(), delay, la, cur_key_->time);
+    fail(buf);
+    return;
+  }
+  outbox[sh_.worker_of_lp[sh_.setup.lp_of[e->dst_]]].push_back(e);
+}
+
+void Worker::init_actor(ActorId a) {
+  const EventKey init_key{0.0, 0, a, 0};
+  cur_key_ = &init_key;
+  cur_actor_ = a;
+  ctx_.bind(*sh_.setup.actors[a], init_key);
+  sh_.setup.actors[a]->init(ctx_);
+}
+
+void Worker::process_window(Time window_end) {
+  const auto actors = sh_.setup.actors;
+  const bool log = sh_.setup.message_log;
+  while (!heap_.empty() && heap_.top().key.time < window_end) {
+    Event* e = heap_.pop();
+    cur_key_ = &e->key_;
+    cur_actor_ = e->dst_;
+    ctx_.bind(*actors[e->dst_], e->key_);
+    actors[e->dst_]->on_event(ctx_, *e);
+    if (log) {
+      const MessageLogRecord rec{e->dst_, e->type_};
+      emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});
+    }
+    sh_.fp.commit(*e);
+    ++sh_.per_lp[sh_.setup.lp_of[e->dst_]].committed;
+    ++committed;
+    pool_.release(e);
+  }
+}
+
+void Worker::run() {
+  const Time end = sh_.setup.options.end_time;
+  const Time la = sh_.setup.model.lookahead();
+  Progress progress(id_ == 0 && sh_.setup.options.progress, "lockstep", end);
+  Time window_start = -kInf;  // the first window starts at the earliest initial event
+  for (;;) {
+    // Phase 1: agree on the window. Everyone reads the mins published before the last barrier.
+    double m = kInf;
+    for (auto& w : sh_.workers) m = std::min(m, w->next_time);
+    if (sh_.failed.load(std::memory_order_relaxed) || !(m < end)) break;
+    window_start = m;
+    const Time window_end = std::min(end, window_start + la);
+    sh_.barrier.wait();  // everyone has read next_time
+    process_window(window_end);
+    sh_.barrier.wait();  // every send of this window is in an outbox
+    take_inbound();
+    if (id_ == 0) {
+      // Commit order: merge every worker's window output by key; report the earliest error.
+      const std::pair<EventKey, std::string>* first_error = nullptr;
+      for (auto& w : sh_.workers)
+        if (w->error_ && (!first_error || w->error_->first < first_error->first)) first_error = &*w->error_;
+      if (first_error) {
+        sh_.failure = first_error->second;
+        sh_.failed.store(true, std::memory_order_relaxed);
+      } else {
+        CommitMerger merger(sh_.workers.size());
+        for (std::size_t w = 0; w < sh_.workers.size(); ++w) {
+          merger.add(w, sh_.workers[w]->records_);
+          sh_.workers[w]->records_.clear();
+        }
+        merger.deliver_below(kInf, sh_.sink);
+      }
+      ++sh_.windows;
+      if (progress.due()) {
+        std::uint64_t c = 0;
+        for (auto& w : sh_.workers) c += w->committed;
+        progress.maybe_print(window_end, c, c);
+      }
+    }
+    sh_.barrier.wait();  // outboxes drained, next_time published, output delivered
+  }
+  progress.finish();
+}
+
+void Worker::take_inbound() {
+  for (auto& w : sh_.workers) {
+    for (Event* e : w->outbox[id_]) heap_.push(e);
+    w->outbox[id_].clear();
+  }
+  next_time = heap_.empty() ? kInf : heap_.top().key.time;
+}
+
+void Worker::release_all() {
+  while (!heap_.empty()) pool_.release(heap_.pop());
+  for (auto& box : outbox) {
+    for (Event* e : box) pool_.release(e);
+    box.clear();
+  }
+}
+
+}  // namespace
+
+RunStats run_lockstep(Setup& setup) {
+  const Time la = setup.model.lookahead();
+  if (!(la > 0.0))
+    throw RunError("lock-step mode needs a lookahead > 0, and model '" +
+                   std::string(setup.model.name()) + "' declares " + std::to_string(la) +
+                   " (use --mode optimistic or sequential)");
+  const auto t0 = std::chrono::steady_clock::now();
+  CommitSink sink(setup.model, setup.options.message_log_path);
+  Shared sh(setup, sink);
+  for (unsigned w = 0; w < setup.threads; ++w) sh.workers.push_back(std::make_unique<Worker>(sh, w));
+  sh.worker_of_lp.resize(setup.lps);
+  for (LpId l = 0; l < setup.lps; ++l)
+    sh.worker_of_lp[l] = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);
+  for (ActorId a = 0; a < setup.actors.size(); ++a)
+    sh.workers[sh.worker_of_lp[setup.lp_of[a]]]->init_actor(a);
+  for (auto& w : sh.workers) w->take_inbound();  // initial sends may cross workers
+  for (auto& w : sh.workers)
+    if (w->error_) throw RunError(w->error_->second);
+  {
+    std::vector<std::jthread> threads;
+    for (auto& w : sh.workers) threads.emplace_back([wp = w.get()] { wp->run(); });
+  }
+  for (auto& w : sh.workers) w->release_all();
+  if (sh.failure) throw RunError(*sh.failure);
+
+  RunStats s;
+  for (auto& w : sh.workers) s.events_committed += w->committed;
+  s.events_processed = s.events_committed;
+  s.per_lp = sh.per_lp;
+  for (auto& l : s.per_lp) l.processed = l.committed;
+  s.gvt_rounds = sh.windows;
+  s.fingerprint = sh.fp.combine(setup.model.finish());
+  finish_stats(s, setup, t0);
+  return s;
+}
+
+}  // namespace uavwarp::detail

@@ -1,0 +1,238 @@
+#include "uavwarp/run.hpp"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cinttypes>
+#include <cstring>
+#include <thread>
+
+#include "executor.hpp"
+#include "uavwarp/context.hpp"
+#include "uavwarp/partition.hpp"
+
+namespace uavwarp {
+
+std::string_view to_string(Mode m) {
+  switch (m) {
+    case Mode::sequential: return "sequential";
+    case Mode::lockstep: return "lockstep";
+    case Mode::optimistic: return "optimistic";
+  }
+  return "?";
+}
+
+std::string_view to_string(Partitioning p) {
+  switch (p) {
+    case Partitioning::block: return "block";
+    case Partitioning::round_robin: return "round-robin";
+    case Partitioning::model: return "model";
+  }
+  return "?";
+}
+
+std::string to_hex(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
+  return buf;
+}
+
+std::vector<LpId> partition_block(std::uint64_t actors, LpId lps) {
+  std::vector<LpId> out(actors);
+  for (std::uint64_t i = 0; i < actors; ++i) out[i] = static_cast<LpId>(i * lps / actors);
+  return out;
+}
+
+std::vector<LpId> partition_round_robin(std::uint64_t actors, LpId lps) {
+  std::vector<LpId> out(actors);
+  for (std::uint64_t i = 0; i < actors; ++i) out[i] = static_cast<LpId>(i % lps);
+  return out;
+}
+
+void Context::bad_send(ActorId dst, Time delay, MsgType type) {
+  std::string why = dst >= actor_count_ ? "to actor " + std::to_string(dst) + ", which does not exist"
+                                        : "with delay " + std::to_string(delay) +
+                                              " (delays must be finite and >= 0)";
+  engine_->fail("actor " + std::to_string(actor_->id()) + " at time " + std::to_string(now()) +
+                " sent a message of type " + std::to_string(type) + " " + why);
+}
+
+namespace detail {
+
+Setup prepare(Model& model, const RunOptions& options) {
+  Setup s{model, options, model.actors(), 1, 1, {}, false};
+  const auto n = s.actors.size();
+  if (n == 0) throw RunError("model '" + std::string(model.name()) + "' has no actors");
+  for (std::size_t i = 0; i < n; ++i) {
+    ActorBase* a = s.actors[i];
+    a->id_ = static_cast<ActorId>(i);
+    a->send_seq_ = 0;
+    a->rng_ = Rng(options.seed, i);
+  }
+  unsigned threads = options.threads == 0 ? std::max(1u, std::thread::hardware_concurrency())
+                                          : options.threads;
+  if (options.mode == Mode::sequential) threads = 1;
+  unsigned lps = options.lps;
+  if (lps == 0) {
+    // Enough LPs per worker that a straggler rolls back a small share of the worker's work.
+    lps = options.mode == Mode::sequential ? 1u : threads * 32u;
+  }
+  lps = static_cast<unsigned>(std::min<std::uint64_t>(lps, n));
+  threads = std::min(threads, lps);
+  s.threads = threads;
+  s.lps = lps;
+  switch (options.partition) {
+    case Partitioning::block: s.lp_of = partition_block(n, lps); break;
+    case Partitioning::round_robin: s.lp_of = partition_round_robin(n, lps); break;
+    case Partitioning::model:
+      s.lp_of = model.partition(lps);
+      if (s.lp_of.empty()) s.lp_of = partition_block(n, lps);
+      break;
+  }
+  if (s.lp_of.size() != n ||
+      std::any_of(s.lp_of.begin(), s.lp_of.end(), [&](LpId l) { return l >= lps; }))
+    throw RunError("model '" + std::string(model.name()) + "' returned an invalid partition");
+  s.message_log = !options.message_log_path.empty();
+  return s;
+}
+
+CommitSink::CommitSink(Model& model, const std::string& path) : model_(model) {
+  if (path.empty()) return;
+  log_ = std::fopen(path.c_str(), "w");
+  if (log_ == nullptr) throw RunError(path + ": cannot create message log: " + std::strerror(errno));
+  std::fputs("time,sender,receiver,type\n", log_);
+}
+
+CommitSink::~CommitSink() {
+  if (log_ != nullptr) std::fclose(log_);
+}
+
+void CommitSink::deliver(const OutputRecord& r) {
+  if (r.channel != kMessageLogChannel) {
+    model_.on_commit(r);
+    return;
+  }
+  if (log_ == nullptr) return;
+  const auto& m = r.as<MessageLogRecord>();
+  std::fprintf(log_, "%.17g,%u,%u,%s\n", r.key.time, r.key.src, m.dst,
+               model_.message_name(m.type).c_str());
+}
+
+Progress::Progress(bool enabled, std::string_view mode, Time end)
+    : enabled_(enabled), mode_(mode), end_(end), start_(std::chrono::steady_clock::now()),
+      last_(start_) {}
+
+bool Progress::due() const {
+  return enabled_ && std::chrono::steady_clock::now() - last_ >= std::chrono::seconds(1);
+}
+
+void Progress::maybe_print(Time gvt, std::uint64_t committed, std::uint64_t processed) {
+  if (!due()) return;
+  const auto now = std::chrono::steady_clock::now();
+  const double dt = std::chrono::duration<double>(now - last_).count();
+  const double rate = static_cast<double>(committed - last_committed_) / dt;
+  const double eff = processed ? 100.0 * static_cast<double>(committed) / static_cast<double>(processed) : 100.0;
+  std::fprintf(stderr, "\r[%s] gvt %.6g / %.6g  committed %" PRIu64 "  %.3g ev/s  efficiency %.1f%%   ",
+               mode_.c_str(), gvt, end_, committed, rate, eff);
+  std::fflush(stderr);
+  last_ = now;
+  last_committed_ = committed;
+  printed_ = true;
+}
+
+void Progress::finish() {
+  if (printed_) std::fputc('\n', stderr);
+}
+
+double peak_rss_mb() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return static_cast<double>(ru.ru_maxrss) / 1024.0;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::time_point t0) {
+  s.wall_seconds = seconds_since(t0);
+  s.model = std::string(setup.model.name());
+  s.mode = setup.options.mode;
+  s.threads = setup.threads;
+  s.lps = setup.lps;
+  s.actors = setup.actors.size();
+  s.seed = setup.options.seed;
+  s.end_time = setup.options.end_time;
+  s.efficiency = s.events_processed
+                     ? static_cast<double>(s.events_committed) / static_cast<double>(s.events_processed)
+                     : 1.0;
+  s.committed_events_per_second =
+      s.wall_seconds > 0 ? static_cast<double>(s.events_committed) / s.wall_seconds : 0.0;
+  s.peak_rss_mb = peak_rss_mb();
+}
+
+}  // namespace detail
+
+RunStats run(Model& model, const RunOptions& options) {
+  detail::Setup setup = detail::prepare(model, options);
+  switch (options.mode) {
+    case Mode::sequential: return detail::run_sequential(setup);
+    case Mode::lockstep: return detail::run_lockstep(setup);
+    case Mode::optimistic: return detail::run_optimistic(setup);
+  }
+  throw RunError("unknown mode");
+}
+
+std::string stats_json(const RunStats& s) {
+  std::string o = "{\n";
+  auto num = [&](const char* k, auto v, bool comma = true) {
+    char buf[64];
+    if constexpr (std::is_floating_point_v<decltype(v)>)
+      std::snprintf(buf, sizeof buf, "%.17g", v);
+    else
+      std::snprintf(buf, sizeof buf, "%llu", static_cast<unsigned long long>(v));
+    o += "  \"" + std::string(k) + "\": " + buf + (comma ? ",\n" : "\n");
+  };
+  auto str = [&](const char* k, std::string_view v) {
+    o += "  \"" + std::string(k) + "\": \"" + std::string(v) + "\",\n";
+  };
+  str("model", s.model);
+  str("mode", to_string(s.mode));
+  num("threads", s.threads);
+  num("lps", s.lps);
+  num("actors", s.actors);
+  num("seed", s.seed);
+  num("end_time", s.end_time);
+  num("events_committed", s.events_committed);
+  num("events_processed", s.events_processed);
+  num("events_rolled_back", s.events_rolled_back);
+  num("rollbacks", s.rollbacks);
+  num("primary_rollbacks", s.primary_rollbacks);
+  num("secondary_rollbacks", s.secondary_rollbacks);
+  num("anti_messages", s.anti_messages);
+  num("gvt_rounds", s.gvt_rounds);
+  num("throttle_rounds", s.throttle_rounds);
+  num("efficiency", s.efficiency);
+  num("wall_seconds", s.wall_seconds);
+  num("committed_events_per_second", s.committed_events_per_second);
+  num("peak_rss_mb", s.peak_rss_mb);
+  str("fingerprint", to_hex(s.fingerprint));
+  o += "  \"per_lp\": [";
+  for (std::size_t i = 0; i < s.per_lp.size(); ++i) {
+    const auto& l = s.per_lp[i];
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "%s\n    {\"lp\": %zu, \"committed\": %llu, \"processed\": %llu, "
+                  "\"rolled_back\": %llu, \"rollbacks\": %llu}",
+                  i ? "," : "", i, static_cast<unsigned long long>(l.committed),
+                  static_cast<unsigned long long>(l.processed),
+                  static_cast<unsigned long long>(l.rolled_back),
+                  static_cast<unsigned long long>(l.rollbacks));
+    o += buf;
+  }
+  o += "\n  ]\n}\n";
+  return o;
+}
+
+}  // namespace uavwarp

@@ -1,0 +1,95 @@
+// The sequential executor: one thread, one pending set, no state saving. The reference for every
+// result and the baseline for every speedup.
+#include <optional>
+
+#include "event_pool.hpp"
+#include "executor.hpp"
+#include "pending_set.hpp"
+#include "uavwarp/context.hpp"
+
+namespace uavwarp::detail {
+namespace {
+
+class SequentialEngine final : public Engine {
+ public:
+  SequentialEngine(Setup& s, CommitSink& sink) : setup_(s), sink_(sink) {}
+
+  Event* allocate(std::size_t payload) override { return pool_.allocate(payload); }
+  void send(Event* e, Time) override { pending_.push(e); }
+  void emit(ChannelId ch, std::span<const std::byte> bytes) override {
+    // Nothing rolls back here: an emitted record is committed at once.
+    sink_.deliver({*current_, current_actor_, ch, bytes});
+  }
+  void fail(std::string message) override {
+    if (!error_) error_ = std::move(message);
+  }
+
+  RunStats run() {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto actors = setup_.actors;
+    Context ctx(*this, static_cast<ActorId>(actors.size()));
+    pending_.reserve(actors.size() * 2);
+    for (ActorBase* a : actors) {
+      const EventKey init_key{0.0, 0, a->id(), 0};
+      current_ = &init_key;
+      current_actor_ = a->id();
+      ctx.bind(*a, init_key);
+      a->init(ctx);
+    }
+    Fingerprint fp(actors.size());
+    std::vector<LpStats> per_lp(setup_.lps);
+    const Time end = setup_.options.end_time;
+    Progress progress(setup_.options.progress, "sequential", end);
+    std::uint64_t n = 0;
+    while (!pending_.empty() && !error_) {
+      if (!(pending_.top().key.time < end)) break;
+      Event* e = pending_.pop();
+      ActorBase& a = *actors[e->dst_];
+      current_ = &e->key_;
+      current_actor_ = e->dst_;
+      ctx.bind(a, e->key_);
+      a.on_event(ctx, *e);
+      if (setup_.message_log) {
+        const MessageLogRecord rec{e->dst_, e->type_};
+        sink_.deliver({e->key_, e->dst_, kMessageLogChannel,
+                       {reinterpret_cast<const std::byte*>(&rec), sizeof rec}});
+      }
+      fp.commit(*e);
+      ++per_lp[setup_.lp_of[e->dst_]].committed;
+      pool_.release(e);
+      if ((++n & 0xFFFF) == 0 && progress.due()) progress.maybe_print(e->key_.time, n, n);
+    }
+    progress.finish();
+    if (error_) throw RunError(*error_);
+    RunStats s;
+    s.events_committed = s.events_processed = n;
+    for (auto& lp : per_lp) lp.processed = lp.committed;
+    s.per_lp = std::move(per_lp);
+    s.fingerprint = fp.combine(setup_.model.finish());
+    finish_stats(s, setup_, t0);
+    return s;
+  }
+
+  ~SequentialEngine() {
+    while (!pending_.empty()) pool_.release(pending_.pop());
+  }
+
+ private:
+  Setup& setup_;
+  CommitSink& sink_;
+  EventPool pool_;
+  PendingSet pending_;
+  const EventKey* current_ = nullptr;
+  ActorId current_actor_ = 0;
+  std::optional<std::string> error_;
+};
+
+}  // namespace
+
+RunStats run_sequential(Setup& setup) {
+  CommitSink sink(setup.model, setup.options.message_log_path);
+  SequentialEngine engine(setup, sink);
+  return engine.run();
+}
+
+}  // namespace uavwarp::detail

@@ -1,0 +1,163 @@
+#include "phold/phold.hpp"
+
+#include <cereal/types/vector.hpp>
+#include <cerrno>
+#include <cstring>
+#include <limits>
+
+#include "uavwarp/context.hpp"
+#include "uavwarp/digest.hpp"
+
+namespace uavwarp::phold {
+namespace {
+
+// The same handler for both state layouts: `work` rounds of floating-point work folded into the
+// state, then one new event.
+template <class State>
+void handle(const Params& p, Context& ctx, const Event& ev, State& st) {
+  const Ping& in = ev.as<Ping>();
+  ++st.received;
+  if (p.work > 0) {
+    double x = static_cast<double>(in.hops) + 1.0;
+    for (std::uint32_t i = 0; i < p.work; ++i) x = x * 1.0000001 + 1e-9;
+    st.acc += x;
+  }
+  Rng& rng = ctx.rng();
+  ActorId dst = ctx.self();
+  if (rng.uniform() < p.remote) dst = static_cast<ActorId>(rng.below(p.actors));
+  ctx.send(dst, p.lookahead + rng.exponential(p.mean), Ping{in.hops + 1});
+  if (p.trace) ctx.emit(0, TraceRecord{in.hops, dst});
+}
+
+void start(const Params& p, Context& ctx) {
+  for (std::uint32_t i = 0; i < p.start_events; ++i)
+    ctx.send(ctx.self(), p.lookahead + ctx.rng().exponential(p.mean), Ping{0});
+}
+
+struct SmallState {
+  std::uint64_t received = 0;
+  double acc = 0.0;
+};
+
+class SmallActor final : public Actor<SmallState> {
+ public:
+  explicit SmallActor(const Params& p) : p_(p) {}
+  void init(Context& ctx) override { start(p_, ctx); }
+  void on_event(Context& ctx, const Event& ev) override { handle(p_, ctx, ev, state); }
+
+ private:
+  const Params& p_;
+};
+
+// A state that is not trivially copyable: saved through Cereal, padded to state_bytes.
+struct BigState {
+  std::uint64_t received = 0;
+  double acc = 0.0;
+  std::vector<std::uint8_t> pad;
+  template <class A>
+  void serialize(A& a) {
+    a(received, acc, pad);
+  }
+};
+
+class BigActor final : public Actor<BigState> {
+ public:
+  explicit BigActor(const Params& p) : p_(p) {}
+  void init(Context& ctx) override {
+    state.pad.assign(p_.state_bytes, static_cast<std::uint8_t>(id() * 31u));
+    start(p_, ctx);
+  }
+  void on_event(Context& ctx, const Event& ev) override {
+    handle(p_, ctx, ev, state);
+    // Touch the padding so a wrong restore shows up in the final digest.
+    state.pad[state.received % state.pad.size()] ^= static_cast<std::uint8_t>(ev.as<Ping>().hops);
+  }
+
+ private:
+  const Params& p_;
+};
+
+}  // namespace
+
+Params read_params(Config& c) {
+  Params p;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  p.actors = static_cast<std::uint32_t>(c.get_int("phold.actors", p.actors, 1, 1 << 28));
+  p.start_events = static_cast<std::uint32_t>(c.get_int("phold.start_events", p.start_events, 1, 1 << 20));
+  p.remote = c.get_double("phold.remote", p.remote, 0.0, 1.0);
+  p.lookahead = c.get_double("phold.lookahead", p.lookahead, 0.0, 1e9);
+  p.mean = c.get_double("phold.mean", p.mean, 0.0, kInf);
+  p.work = static_cast<std::uint32_t>(c.get_int("phold.work", p.work, 0, 1 << 30));
+  p.state_bytes = static_cast<std::uint32_t>(c.get_int("phold.state_bytes", p.state_bytes, 0, 1 << 24));
+  p.trace = c.get_bool("phold.trace", p.trace);
+  if (p.lookahead == 0.0 && p.mean == 0.0)
+    throw ConfigError(c.path() + ": keys 'phold.lookahead' and 'phold.mean' are both 0: "
+                      "virtual time could never advance");
+  return p;
+}
+
+PholdModel::PholdModel(const Params& p) : params_(p) {
+  owned_.reserve(p.actors);
+  ptrs_.reserve(p.actors);
+  for (std::uint32_t i = 0; i < p.actors; ++i) {
+    if (p.state_bytes > 0)
+      owned_.push_back(std::make_unique<BigActor>(params_));
+    else
+      owned_.push_back(std::make_unique<SmallActor>(params_));
+    ptrs_.push_back(owned_.back().get());
+  }
+}
+
+PholdModel::~PholdModel() {
+  if (trace_ != nullptr) std::fclose(trace_);
+}
+
+std::string PholdModel::message_name(MsgType t) const {
+  return t == Ping::kType ? "ping" : Model::message_name(t);
+}
+
+void PholdModel::open_outputs(const std::string& out_dir) {
+  if (!params_.trace || out_dir.empty()) return;
+  const std::string path = out_dir + "/phold-trace.csv";
+  trace_ = std::fopen(path.c_str(), "w");
+  if (trace_ == nullptr) throw ConfigError(path + ": cannot create: " + std::strerror(errno));
+  std::fputs("time,actor,hops,next\n", trace_);
+}
+
+void PholdModel::on_commit(const OutputRecord& r) {
+  if (trace_ == nullptr || r.channel != 0) return;
+  const auto& t = r.as<TraceRecord>();
+  std::fprintf(trace_, "%.17g,%u,%llu,%u\n", r.key.time, r.actor,
+               static_cast<unsigned long long>(t.hops), t.next);
+}
+
+std::uint64_t PholdModel::total_received() const {
+  std::uint64_t n = 0;
+  for (const auto& a : owned_) {
+    if (params_.state_bytes > 0)
+      n += static_cast<const BigActor&>(*a).state.received;
+    else
+      n += static_cast<const SmallActor&>(*a).state.received;
+  }
+  return n;
+}
+
+std::uint64_t PholdModel::finish() {
+  if (trace_ != nullptr) {
+    std::fclose(trace_);
+    trace_ = nullptr;
+  }
+  Digest d;
+  for (const auto& a : owned_) {
+    if (params_.state_bytes > 0) {
+      const auto& s = static_cast<const BigActor&>(*a).state;
+      d.add(s.received).add(s.acc).add_bytes(std::as_bytes(std::span(s.pad)));
+    } else {
+      const auto& s = static_cast<const SmallActor&>(*a).state;
+      d.add(s.received).add(s.acc);
+    }
+  }
+  return d.value();
+}
+
+}  // namespace uavwarp::phold

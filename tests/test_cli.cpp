@@ -1,0 +1,287 @@
+// The uavwarp binary end to end: exit codes, messages, and that rejected input creates nothing.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <sstream>
+#include <string>
+#include <toml.hpp>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Appends ` 'word'` (written as appends: g++ 12 warns falsely on "literal" + std::string&&).
+void append_word(std::string& cmd, const std::string& word) {
+  cmd += " '";
+  for (char c : word) {
+    if (c == '\'')
+      cmd += "'\\''";
+    else
+      cmd += c;
+  }
+  cmd += '\'';
+}
+
+// The value of "key": "..." or "key": 123 in stats JSON; empty when absent.
+std::string json_value(const std::string& json, const std::string& key) {
+  const auto at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return {};
+  auto b = at + key.size() + 4;
+  if (json[b] == '"') return json.substr(b + 1, json.find('"', b + 1) - b - 1);
+  return json.substr(b, json.find_first_of(",\n", b) - b);
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string tmpl = (fs::temp_directory_path() / "uavwarp-cli-XXXXXX").string();
+    ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
+    dir_ = tmpl;
+    write("tiny.toml", "model = \"phold\"\n[run]\nend_time = 20\n[phold]\nactors = 64\n");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path path(const std::string& name) const { return dir_ / name; }
+  std::string p(const std::string& name) const { return path(name).string(); }
+  void write(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name)) << text;
+  }
+
+  Result run(const std::vector<std::string>& args) const {
+    std::string cmd;
+    append_word(cmd, UAVWARP_BIN);
+    for (const auto& a : args) append_word(cmd, a);
+    cmd += " >";
+    append_word(cmd, p("stdout"));
+    cmd += " 2>";
+    append_word(cmd, p("stderr"));
+    cmd += " </dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.out = read_file(path("stdout"));
+    r.err = read_file(path("stderr"));
+    return r;
+  }
+
+  // A rejected command: exit 2, one "uavwarp: error:" message naming `needles`, nothing created.
+  void expect_rejected(std::vector<std::string> args, std::initializer_list<std::string> needles) {
+    args.insert(args.end(), {"--out", p("outdir"), "--stats-json", p("stats.json")});
+    const Result r = run(args);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(r.err.rfind("uavwarp: error: ", 0), 0u) << r.err;
+    for (const auto& n : needles) EXPECT_NE(r.err.find(n), std::string::npos) << n << "\n" << r.err;
+    EXPECT_EQ(r.err.find("std::"), std::string::npos) << r.err;
+    EXPECT_EQ(r.out, "");
+    EXPECT_FALSE(fs::exists(path("outdir")));
+    EXPECT_FALSE(fs::exists(path("stats.json")));
+  }
+
+  // Runs the tiny config quietly and returns its stats JSON.
+  std::string tiny_stats(std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {"run", p("tiny.toml"), "--quiet", "--stats-json", p("s.json")};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const Result r = run(args);
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(r.out, "");
+    return read_file(path("s.json"));
+  }
+
+  fs::path dir_;
+};
+
+const std::string kPhold = std::string(UAVWARP_SOURCE_DIR) + "/configs/phold.toml";
+
+TEST_F(CliTest, MissingConfigFile) {
+  expect_rejected({"run", p("nope.toml")}, {p("nope.toml") + ": cannot open"});
+}
+
+TEST_F(CliTest, SyntaxErrorNamesLine) {
+  write("bad.toml", "model = \"phold\"\n[phold]\nactors = = 3\n");
+  expect_rejected({"run", p("bad.toml")}, {p("bad.toml") + ":3: TOML syntax error"});
+}
+
+TEST_F(CliTest, UnknownKeyInFile) {
+  write("bad.toml", "model = \"phold\"\n[phold]\nactors = 64\nactorz = 3\n");
+  expect_rejected({"run", p("bad.toml")}, {p("bad.toml") + ":4: unknown key 'phold.actorz'"});
+}
+
+TEST_F(CliTest, WrongType) {
+  write("bad.toml", "model = \"phold\"\n[phold]\nremote = \"half\"\n");
+  expect_rejected({"run", p("bad.toml")},
+                  {p("bad.toml") + ":3: key 'phold.remote': expected a number, got a string"});
+}
+
+TEST_F(CliTest, OutOfRange) {
+  write("bad.toml", "model = \"phold\"\n[phold]\nremote = 1.5\n");
+  expect_rejected({"run", p("bad.toml")},
+                  {p("bad.toml") + ":3: key 'phold.remote': expected a number in [0, 1], got 1.5"});
+}
+
+TEST_F(CliTest, OutOfRangeOverride) {
+  expect_rejected({"run", p("tiny.toml"), "--set", "phold.remote=2"},
+                  {"--set phold.remote=2: key 'phold.remote': expected a number in [0, 1], got 2"});
+}
+
+TEST_F(CliTest, UnknownSetKey) {
+  expect_rejected({"run", p("tiny.toml"), "--set", "phold.actorz=3"},
+                  {"--set phold.actorz=3: unknown key 'phold.actorz'"});
+}
+
+TEST_F(CliTest, BadThreads) {
+  expect_rejected({"run", p("tiny.toml"), "--threads", "abc"},
+                  {"--threads abc: key 'kernel.threads': expected an integer"});
+  expect_rejected({"run", p("tiny.toml"), "--threads=-1"}, {"--threads -1: key 'kernel.threads'"});
+}
+
+TEST_F(CliTest, BadMode) {
+  expect_rejected({"validate", p("tiny.toml"), "--mode", "fast"},
+                  {"--mode fast: key 'kernel.mode'", "\"optimistic\""});
+}
+
+TEST_F(CliTest, UnknownFlag) {
+  expect_rejected({"run", p("tiny.toml"), "--thread", "4"},
+                  {"unknown option '--thread' (see 'uavwarp run --help')"});
+}
+
+TEST_F(CliTest, FlagMissingValue) {
+  const Result r = run({"run", p("tiny.toml"), "--threads"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("option '--threads' needs a value"), std::string::npos) << r.err;
+}
+
+TEST_F(CliTest, MissingSubcommand) {
+  expect_rejected({}, {"missing subcommand"});
+  const Result r = run({});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("missing subcommand"), std::string::npos) << r.err;
+}
+
+TEST_F(CliTest, UnknownSubcommand) {
+  expect_rejected({"walk", p("tiny.toml")}, {"unknown subcommand 'walk'"});
+}
+
+TEST_F(CliTest, MissingConfigArgument) {
+  expect_rejected({"run"}, {"missing CONFIG"});
+}
+
+TEST_F(CliTest, UnknownModel) {
+  write("bad.toml", "model = \"pong\"\n");
+  expect_rejected({"run", p("bad.toml")}, {"key 'model'", "\"pong\"", "\"phold\""});
+}
+
+TEST_F(CliTest, HelpExitsZero) {
+  for (auto args : {std::vector<std::string>{"--help"}, {"help"}, {"run", "--help"}}) {
+    const Result r = run(args);
+    EXPECT_EQ(r.code, 0) << args[0];
+    EXPECT_NE(r.out.find("uavwarp run CONFIG"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("--stats-json"), std::string::npos) << r.out;
+  }
+}
+
+TEST_F(CliTest, ValidateListsEffectiveValuesWithDefaults) {
+  const Result r = run({"validate", kPhold, "--set", "phold.work=2", "--out", p("outdir")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  for (const char* line :
+       {"model = \"phold\"\n", "end_time = 400.0\n", "actors = 16384\n", "remote = 0.25\n",
+        "work = 2\n", "checkpoint_interval = 1  # default\n", "gvt_interval = 4096  # default\n",
+        "trace = false  # default\n", "[kernel]\n", "[phold]\n"})
+    EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
+  std::istringstream is(r.out);
+  const toml::value t = toml::parse(is, "listing");
+  EXPECT_EQ(toml::find<std::int64_t>(t, "phold", "actors"), 16384);
+  EXPECT_FALSE(fs::exists(path("outdir")));
+}
+
+TEST_F(CliTest, TinyRunWritesStats) {
+  const Result r = run({"run", p("tiny.toml"), "--out", p("out/nested"), "--stats-json",
+                        p("stats.json"), "--quiet"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "");
+  const std::string json = read_file(path("stats.json"));
+  for (const char* key : {"model",
+                          "mode",
+                          "threads",
+                          "lps",
+                          "actors",
+                          "seed",
+                          "end_time",
+                          "events_committed",
+                          "events_processed",
+                          "events_rolled_back",
+                          "rollbacks",
+                          "primary_rollbacks",
+                          "secondary_rollbacks",
+                          "anti_messages",
+                          "gvt_rounds",
+                          "efficiency",
+                          "wall_seconds",
+                          "committed_events_per_second",
+                          "peak_rss_mb",
+                          "fingerprint",
+                          "per_lp"})
+    EXPECT_NE(json.find(std::string("\"") + key + "\":"), std::string::npos) << key << "\n" << json;
+  EXPECT_EQ(json_value(json, "model"), "phold");
+  EXPECT_EQ(json_value(json, "mode"), "sequential");
+  EXPECT_EQ(json_value(json, "actors"), "64");
+  EXPECT_EQ(json_value(json, "end_time"), "20");
+  EXPECT_GT(std::stoull(json_value(json, "events_committed")), 64u);
+  EXPECT_EQ(json_value(json, "fingerprint").size(), 16u);
+  EXPECT_EQ(read_file(path("out/nested/stats.json")), json);
+}
+
+TEST_F(CliTest, SummaryOnStdoutUnlessQuiet) {
+  const Result r = run({"run", p("tiny.toml"), "--stats-json", p("s.json")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string fp = json_value(read_file(path("s.json")), "fingerprint");
+  ASSERT_FALSE(fp.empty());
+  EXPECT_NE(r.out.find("phold"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sequential"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("fingerprint " + fp), std::string::npos) << r.out;
+}
+
+TEST_F(CliTest, SameRunSameFingerprint) {
+  const std::string a = json_value(tiny_stats(), "fingerprint");
+  const std::string b = json_value(tiny_stats(), "fingerprint");
+  ASSERT_EQ(a.size(), 16u);
+  EXPECT_EQ(a, b);
+}
+
+TEST_F(CliTest, SeedAndOverridesChangeFingerprint) {
+  const std::string base = json_value(tiny_stats(), "fingerprint");
+  const std::string seed2 = tiny_stats({"--seed", "2"});
+  EXPECT_EQ(json_value(seed2, "seed"), "2");
+  EXPECT_NE(json_value(seed2, "fingerprint"), base);
+  EXPECT_NE(json_value(tiny_stats({"--set", "phold.remote=0.5"}), "fingerprint"), base);
+}
+
+TEST_F(CliTest, FlagsOverrideFile) {
+  const std::string base = json_value(tiny_stats(), "fingerprint");
+  write("tiny.toml", "model = \"phold\"\n[run]\nend_time = 20\nseed = 9\n[phold]\nactors = 64\n");
+  const std::string nine = tiny_stats();
+  EXPECT_EQ(json_value(nine, "seed"), "9");
+  EXPECT_NE(json_value(nine, "fingerprint"), base);
+  const std::string back = tiny_stats({"--seed=1"});
+  EXPECT_EQ(json_value(back, "seed"), "1");
+  EXPECT_EQ(json_value(back, "fingerprint"), base);
+}
+
+}  // namespace

@@ -1,0 +1,2 @@
+add_executable(uavwarp uavwarp.cpp)
+target_link_libraries(uavwarp PRIVATE uavwarp::model uavwarp::kernel)

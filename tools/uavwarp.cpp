@@ -1,0 +1,271 @@
+// The uavwarp command line: run or validate a TOML configuration.
+//
+// Exit status: 0 ok, 1 an output could not be written, 2 bad usage or configuration,
+// 3 the run failed (model error, mode not available). Nothing is created on disk until the
+// whole configuration has been read and checked.
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <new>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "registry.hpp"
+#include "uavwarp/config.hpp"
+#include "uavwarp/digest.hpp"
+#include "uavwarp/run.hpp"
+
+namespace {
+
+using uavwarp::Config;
+using uavwarp::ConfigError;
+using uavwarp::RunError;
+
+constexpr const char* kHelp =
+    R"(usage: uavwarp run CONFIG [options]       run the simulation CONFIG describes
+       uavwarp validate CONFIG [options]  check CONFIG, print every effective value
+       uavwarp --help
+
+options (each flag overrides the config key in parentheses):
+  --mode M             sequential | lockstep | optimistic (kernel.mode)
+  --threads T          worker threads, 0 = all hardware threads (kernel.threads)
+  --lps K              logical processes, 0 = automatic (kernel.lps)
+  --seed S             random seed (run.seed)
+  --memory-mb M        memory budget for optimism, 0 = unlimited (kernel.memory_mb)
+  --set KEY=VALUE      any key, e.g. --set phold.remote=0.5 (repeatable)
+  --out DIR            output directory, created if missing; receives stats.json
+  --stats-json FILE    write the run statistics as JSON
+  --profile FILE       write a profile CSV
+  --message-log FILE   write the committed message log
+  --quiet              no progress line and no summary
+  -h, --help           this help
+
+exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 run error
+)";
+
+// Bad command line: exit 2, like a ConfigError.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+// A file or directory could not be written after the configuration was accepted: exit 1.
+struct OutputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Args {
+  std::string command;  // "run" or "validate"
+  std::string config;
+  std::vector<std::pair<std::string, std::string>> overrides;  // (assignment, origin)
+  std::string out_dir, stats_json, profile, message_log;
+  bool quiet = false;
+  bool help = false;
+};
+
+// Flags that stand for one config key.
+const std::map<std::string_view, std::string_view> kKeyFlags = {
+    {"--mode", "kernel.mode"}, {"--threads", "kernel.threads"},     {"--lps", "kernel.lps"},
+    {"--seed", "run.seed"},    {"--memory-mb", "kernel.memory_mb"},
+};
+
+std::string* path_flag(Args& a, std::string_view flag) {
+  if (flag == "--out") return &a.out_dir;
+  if (flag == "--stats-json") return &a.stats_json;
+  if (flag == "--profile") return &a.profile;
+  if (flag == "--message-log") return &a.message_log;
+  return nullptr;
+}
+
+// One option at argv[i] ("--flag value" or "--flag=value"); advances i past its value.
+void parse_option(Args& a, int argc, char** argv, int& i) {
+  std::string flag = argv[i];
+  std::optional<std::string> value;
+  if (const auto eq = flag.find('='); eq != std::string::npos) {
+    value = flag.substr(eq + 1);
+    flag.resize(eq);
+  }
+  const std::string see = " (see 'uavwarp " + a.command + " --help')";
+  if (flag == "--quiet" || flag == "--help" || flag == "-h") {
+    if (value) throw UsageError("option '" + flag + "' takes no value" + see);
+    (flag == "--quiet" ? a.quiet : a.help) = true;
+    return;
+  }
+  const auto key = kKeyFlags.find(flag);
+  std::string* path = path_flag(a, flag);
+  if (flag != "--set" && key == kKeyFlags.end() && path == nullptr)
+    throw UsageError("unknown option '" + flag + "'" + see);
+  if (!value) {
+    if (i + 1 >= argc) throw UsageError("option '" + flag + "' needs a value" + see);
+    value = argv[++i];
+  }
+  if (flag == "--set")
+    a.overrides.emplace_back(*value, "--set");
+  else if (key != kKeyFlags.end())
+    a.overrides.emplace_back(std::string(key->second) + "=" + *value, flag);
+  else if (value->empty())
+    throw UsageError("option '" + flag + "' needs a non-empty path" + see);
+  else
+    *path = *value;
+}
+
+Args parse_args(int argc, char** argv) {
+  Args a;
+  const std::string expected = "expected 'run' or 'validate' (see 'uavwarp --help')";
+  if (argc < 2) throw UsageError("missing subcommand: " + expected);
+  a.command = argv[1];
+  if (a.command == "--help" || a.command == "-h" || a.command == "help") {
+    a.help = true;
+    return a;
+  }
+  if (a.command[0] == '-')
+    throw UsageError("missing subcommand before '" + a.command + "': " + expected);
+  if (a.command != "run" && a.command != "validate")
+    throw UsageError("unknown subcommand '" + a.command + "' (see 'uavwarp --help')");
+  for (int i = 2; i < argc; ++i) {
+    if (argv[i][0] == '-' && argv[i][1] != '\0')
+      parse_option(a, argc, argv, i);
+    else if (a.config.empty())
+      a.config = argv[i];
+    else
+      throw UsageError("unexpected argument '" + std::string(argv[i]) + "' (see 'uavwarp " +
+                       a.command + " --help')");
+  }
+  if (!a.help && a.config.empty())
+    throw UsageError("missing CONFIG (see 'uavwarp " + a.command + " --help')");
+  return a;
+}
+
+// Everything that can be checked without touching the disk, in the order the contract fixes.
+struct Checked {
+  Config config;
+  uavwarp::RunOptions options;
+  std::unique_ptr<uavwarp::Model> model;
+};
+
+Checked check(const Args& a) {
+  Config config = Config::load(a.config);
+  for (const auto& [assignment, origin] : a.overrides) config.set(assignment, origin);
+  uavwarp::RunOptions options = uavwarp::read_run_options(config);
+  auto model = uavwarp::models::make_model(config, options);
+  config.check_unknown();
+  return {std::move(config), options, std::move(model)};
+}
+
+// A file opened before the run, so that a bad path fails at once rather than after hours of
+// simulation; removed again unless the run got as far as writing it.
+class PendingFile {
+ public:
+  explicit PendingFile(std::string path) : path_(std::move(path)) {
+    f_ = std::fopen(path_.c_str(), "w");
+    if (f_ == nullptr) throw OutputError(path_ + ": cannot create: " + std::strerror(errno));
+  }
+  PendingFile(const PendingFile&) = delete;
+  PendingFile& operator=(const PendingFile&) = delete;
+  ~PendingFile() {
+    if (f_ == nullptr) return;
+    std::fclose(f_);
+    std::remove(path_.c_str());
+  }
+  void commit(const std::string& text) {
+    const bool wrote = std::fwrite(text.data(), 1, text.size(), f_) == text.size();
+    const bool closed = std::fclose(f_) == 0;
+    f_ = nullptr;
+    if (!wrote || !closed) throw OutputError(path_ + ": cannot write: " + std::strerror(errno));
+  }
+
+ private:
+  std::string path_;
+  std::FILE* f_ = nullptr;
+};
+
+void make_out_dir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw OutputError(dir + ": cannot create directory: " +
+                      (ec ? ec.message() : std::string("a file of that name exists")));
+}
+
+void print_summary(const uavwarp::RunStats& s) {
+  std::printf("%s: %llu events committed in %.3f s (%.4g events/s)\n", s.model.c_str(),
+              static_cast<unsigned long long>(s.events_committed), s.wall_seconds,
+              s.committed_events_per_second);
+  std::printf("  mode %s, %u thread%s, %u LP%s, efficiency %.4f\n",
+              std::string(uavwarp::to_string(s.mode)).c_str(), s.threads, s.threads == 1 ? "" : "s",
+              s.lps, s.lps == 1 ? "" : "s", s.efficiency);
+  std::printf("  fingerprint %s\n", uavwarp::to_hex(s.fingerprint).c_str());
+}
+
+int run(const Args& a) {
+  Checked c = check(a);
+  c.options.progress = !a.quiet;
+  c.options.profile_path = a.profile;
+  c.options.message_log_path = a.message_log;
+
+  std::vector<std::unique_ptr<PendingFile>> stats_files;
+  try {
+    if (!a.out_dir.empty()) make_out_dir(a.out_dir);
+    if (!a.stats_json.empty()) stats_files.push_back(std::make_unique<PendingFile>(a.stats_json));
+    if (!a.out_dir.empty())
+      stats_files.push_back(std::make_unique<PendingFile>(a.out_dir + "/stats.json"));
+    c.model->open_outputs(a.out_dir);
+  } catch (const OutputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw OutputError(e.what());  // open_outputs reports a file it cannot create
+  }
+
+  const uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
+  const std::string json = uavwarp::stats_json(stats);
+  for (auto& f : stats_files) f->commit(json);
+  if (!a.quiet) print_summary(stats);
+  return 0;
+}
+
+int dispatch(int argc, char** argv) {
+  const Args a = parse_args(argc, argv);
+  if (a.help) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (a.command == "validate") {
+    const Checked c = check(a);
+    std::fputs(c.config.listing().c_str(), stdout);
+    return 0;
+  }
+  return run(a);
+}
+
+int fail(int code, const char* message) {
+  std::fflush(stdout);
+  std::fprintf(stderr, "uavwarp: error: %s\n", message);
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return dispatch(argc, argv);
+  } catch (const UsageError& e) {
+    return fail(2, e.what());
+  } catch (const ConfigError& e) {
+    return fail(2, e.what());
+  } catch (const RunError& e) {
+    return fail(3, e.what());
+  } catch (const OutputError& e) {
+    return fail(1, e.what());
+  } catch (const std::bad_alloc&) {
+    return fail(1, "out of memory");
+  } catch (const std::exception& e) {
+    return fail(1, e.what());
+  } catch (...) {
+    return fail(1, "unexpected failure");
+  }
+}
