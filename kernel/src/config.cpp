@@ -1,6 +1,7 @@
 #include "uavwarp/config.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -219,18 +220,25 @@ struct Config::Impl {
   }
 
   void flatten(const toml::value& root) {
+    const toml::value* nested = nullptr;  // the first by line: tables iterate in no fixed order
+    std::string nested_key;
     for (const auto& [name, v] : root.as_table()) {
       if (!v.is_table()) {
         add_from_file(name, v);
         continue;
       }
       for (const auto& [sub, sv] : v.as_table()) {
-        if (sv.is_table())
-          throw ConfigError(where_in_file(sv) + ": key '" + name + "." + sub +
-                            "': nested tables are not supported (one level of [section] only)");
-        add_from_file(name + "." + sub, sv);
+        if (!sv.is_table()) {
+          add_from_file(name + "." + sub, sv);
+        } else if (!nested || sv.location().line() < nested->location().line()) {
+          nested = &sv;
+          nested_key = name + "." + sub;
+        }
       }
     }
+    if (nested)
+      throw ConfigError(where_in_file(*nested) + ": key '" + nested_key +
+                        "': nested tables are not supported (one level of [section] only)");
   }
 
   // Marks the key as read. A "section.key" whose section is a plain value is an error: the

@@ -38,25 +38,29 @@ Setup prepare(Model& model, const RunOptions& options);
 // thread that owns the actor, in the actor's committed order.
 class Fingerprint {
  public:
-  explicit Fingerprint(std::size_t actors) : digest_(actors, 0x6a09e667f3bcc908ULL), count_(actors) {}
+  explicit Fingerprint(std::size_t actors) : per_actor_(actors) {}
   void commit(const Event& e) noexcept {
-    const ActorId a = e.dst_;
-    std::uint64_t h = digest_[a];
+    PerActor& p = per_actor_[e.dst_];
+    std::uint64_t h = p.digest;
     h = mix64(h ^ std::bit_cast<std::uint64_t>(e.key_.time));
     h = mix64(h ^ (static_cast<std::uint64_t>(e.type_) << 32 | e.key_.src));
     h = mix64(h ^ e.digest_);
-    digest_[a] = h;
-    ++count_[a];
+    p.digest = h;
+    ++p.count;
   }
   std::uint64_t combine(std::uint64_t model_digest) const noexcept {
     Digest d;
-    for (std::size_t a = 0; a < digest_.size(); ++a) d.add(std::uint64_t{a}).add(count_[a]).add(digest_[a]);
+    for (std::size_t a = 0; a < per_actor_.size(); ++a)
+      d.add(std::uint64_t{a}).add(per_actor_[a].count).add(per_actor_[a].digest);
     return d.add(model_digest).value();
   }
 
  private:
-  std::vector<std::uint64_t> digest_;
-  std::vector<std::uint64_t> count_;
+  struct PerActor {  // together: one cache miss per committed event
+    std::uint64_t digest = 0x6a09e667f3bcc908ULL;
+    std::uint64_t count = 0;
+  };
+  std::vector<PerActor> per_actor_;
 };
 
 // Delivers committed records to the model (and the message log) in key order.

@@ -93,6 +93,10 @@ Setup prepare(Model& model, const RunOptions& options) {
   if (s.lp_of.size() != n ||
       std::any_of(s.lp_of.begin(), s.lp_of.end(), [&](LpId l) { return l >= lps; }))
     throw RunError("model '" + std::string(model.name()) + "' returned an invalid partition");
+  for (std::size_t i = 0; i < n; ++i) {
+    s.actors[i]->lp_ = s.lp_of[i];
+    s.actors[i]->saved_epoch_ = ~std::uint64_t{0};
+  }
   s.message_log = !options.message_log_path.empty();
   return s;
 }
@@ -213,6 +217,7 @@ std::string stats_json(const RunStats& s) {
   num("anti_messages", s.anti_messages);
   num("gvt_rounds", s.gvt_rounds);
   num("throttle_rounds", s.throttle_rounds);
+  num("gvt_violations", s.gvt_violations);
   num("efficiency", s.efficiency);
   num("wall_seconds", s.wall_seconds);
   num("committed_events_per_second", s.committed_events_per_second);

@@ -34,8 +34,12 @@ class ActorBase {
 
   // ---- kernel-owned part of the saved state ----
   ActorId id_ = 0;
+  LpId lp_ = 0;                 // the LP that holds this actor
   std::uint64_t send_seq_ = 0;  // tie-break key of the next send
   Rng rng_;                     // counter saved with the state
+  // Not saved: the optimistic executor's checkpoint epoch in which this actor's state was last
+  // saved. Kept here because the handler touches this cache line anyway.
+  std::uint64_t saved_epoch_ = ~std::uint64_t{0};
 };
 
 template <class State>

@@ -11,6 +11,9 @@
 
 namespace uavwarp {
 
+struct RunOptions;
+struct RunStats;
+
 // One record a handler emitted through Context::emit, delivered once its event has committed.
 struct OutputRecord {
   EventKey key;  // the emitting event (records arrive in increasing key order)
@@ -45,6 +48,12 @@ class Model {
   // Called once before the run with the output directory (empty: no directory was asked for).
   // Files are opened here and written only from on_commit/finish.
   virtual void open_outputs(const std::string& out_dir) { (void)out_dir; }
+
+  // Called once before the run, after open_outputs(). A model may run auxiliary simulations here
+  // (the UAV model runs its target-free twin to measure the mean navigation time).
+  virtual void prepare(const RunOptions& options) { (void)options; }
+  // Called once after a successful run with the kernel's statistics (e.g. to write a summary).
+  virtual void after_run(const RunStats& stats) { (void)stats; }
 
   // Commit hook: records emitted by committed events, in committed-event order. Runs on one
   // thread at a time, so the model may write files from here.

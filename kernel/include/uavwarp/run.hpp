@@ -64,6 +64,8 @@ struct RunStats {
   double committed_events_per_second = 0;
   double peak_rss_mb = 0;
   std::uint64_t fingerprint = 0;
+  // Kernel self-check: events below GVT that ran again or rolled back (always 0 when correct).
+  std::uint64_t gvt_violations = 0;
   std::vector<LpStats> per_lp;
 };
 

@@ -1,0 +1,962 @@
+// The optimistic executor's parts: LPs, workers and the commit thread. Internal to the kernel;
+// tests drive a Worker step by step through OptimisticHarness to build rollback cases on purpose.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "commit_merge.hpp"
+#include "event_pool.hpp"
+#include "executor.hpp"
+#include "log.hpp"
+#include "mpsc_queue.hpp"
+#include "pending_set.hpp"
+#include "uavwarp/context.hpp"
+#include "uid_set.hpp"
+
+namespace uavwarp::detail {
+namespace optimistic {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr std::uint64_t kNoEpoch = ~std::uint64_t{0};
+constexpr EventKey kMinKey{-kInf, 0, 0, 0};
+
+using Index = std::uint64_t;
+
+struct SentRecord {
+  EventKey key;
+  std::uint64_t uid;
+  ActorId dst;
+};
+
+struct StateRecord {
+  Index bytes_begin;
+  std::uint64_t send_seq;
+  std::uint64_t rng_counter;
+  ActorId actor;
+  std::uint32_t len;
+};
+
+struct ProcessedEntry {
+  Event* ev;
+  Index sent_begin;  // first SentRecord of this event
+  Index log_begin;   // first StateRecord saved for this event
+  Index out_begin;   // first output byte of this event
+  bool checkpoint;   // a checkpoint epoch starts here
+};
+
+struct ProfileRow {
+  std::uint64_t round;
+  double wall;
+  double gvt;
+  std::int64_t lp;  // -1: the worker's own row
+  unsigned worker;
+  double lvt;
+  LpStats delta;
+};
+
+struct Lp {
+  explicit Lp(LpId i) : id(i), writer(state_bytes.storage()) {}
+
+  LpId id;
+  Log<ProcessedEntry> processed;
+  Log<SentRecord> sent;
+  Log<StateRecord> states;
+  Log<std::byte> state_bytes;
+  Log<std::byte> out;  // tentative output records (RecordHeader + bytes)
+  StateWriter writer;
+  UidSet cancelled;  // anti-messages waiting for their positive twin
+  EventKey lvt = kMinKey;
+  EventKey freed_key = kMinKey;
+  Index commit_idx = 0;
+  std::uint64_t epoch = kNoEpoch;
+  std::uint32_t since_ckpt = 0;
+  std::uint32_t chi = 1;
+  bool force_ckpt = true;
+  std::optional<std::pair<EventKey, std::string>> error;
+  LpStats stats;
+  LpStats reported;  // stats at the last profile row
+};
+
+// One worker's handoff to the commit thread for one GVT round.
+struct Handoff {
+  std::uint64_t round = 0;
+  double gvt = 0;
+  RecordBatch records;
+  std::vector<ProfileRow> rows;
+};
+
+// What other threads may read or write of a worker: cache-line separated, single writer each
+// except the inbox.
+struct alignas(64) WorkerSlot {
+  MpscQueue inbox;
+  alignas(64) std::atomic<std::uint64_t> reported{0};
+  std::atomic<double> local_min{kInf};
+  std::atomic<double> late_min{kInf};
+  std::atomic<std::uint64_t> sent_before_cut{0};
+  std::atomic<std::uint64_t> recv_old{0};
+  std::atomic<std::int64_t> mem_bytes{0};
+  std::atomic<std::int64_t> pending_bytes{0};
+  std::atomic<std::uint64_t> committed{0};
+  std::atomic<std::uint64_t> processed{0};
+  std::atomic<bool> finished{false};
+  alignas(64) std::mutex handoff_mu;  // once per GVT round, between this worker and the writer
+  std::vector<Handoff> handoffs;
+  std::vector<Handoff> spare;
+};
+
+struct Shared {
+  explicit Shared(Setup& s) : setup(s), slots(s.threads), fp(s.actors.size()) {}
+
+  Setup& setup;
+  std::vector<WorkerSlot> slots;
+  std::vector<unsigned> worker_of_lp;
+  std::vector<Lp*> lp_ptr;
+  Fingerprint fp;
+  std::chrono::steady_clock::time_point t0;
+
+  alignas(64) std::atomic<std::uint64_t> round{0};       // latest GVT round started
+  alignas(64) std::atomic<std::uint64_t> claimed{0};     // latest round whose result is claimed
+  alignas(64) std::atomic<std::uint64_t> done_round{0};  // latest round completed
+  std::atomic<double> gvt{-kInf};
+  std::atomic<bool> throttled{false};
+  std::atomic<bool> stop{false};
+  std::atomic<std::uint64_t> throttle_rounds{0};
+  std::atomic<std::uint32_t> stalled_rounds{0};
+  std::mutex fail_mu;  // taken once, on failure
+  std::optional<std::string> failure;
+
+  void fail(std::string msg) {
+    std::lock_guard lock(fail_mu);
+    if (!failure) failure = std::move(msg);
+    stop.store(true, std::memory_order_release);
+  }
+};
+
+class Worker final : public Engine {
+ public:
+  Worker(Shared& sh, unsigned id)
+      : sh_(sh),
+        setup_(sh.setup),
+        actors_(sh.setup.actors),
+        slot_(sh.slots[id]),
+        id_(id),
+        ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())) {
+    const auto& o = setup_.options;
+    end_ = o.end_time;
+    window_ = o.window;
+    adaptive_chi_ = o.checkpoint_interval == 0;
+    gvt_interval_ = std::max(1u, o.gvt_interval);
+    memory_budget_ = o.memory_mb > 0 ? static_cast<std::int64_t>(o.memory_mb * 1048576.0) : 0;
+    lookahead_ = std::max(0.0, setup_.model.lookahead());
+  }
+
+  void add_lp(std::unique_ptr<Lp> lp) {
+    lp->chi = adaptive_chi_ ? 1 : setup_.options.checkpoint_interval;
+    lps_.push_back(std::move(lp));
+  }
+
+  // Engine --------------------------------------------------------------------------------------
+  Event* allocate(std::size_t payload) override { return pool_.allocate(payload); }
+
+  void send(Event* e, Time) override {
+    e->uid_ = (++uid_counter_ << 10) | id_;
+    if (!in_init_) cur_lp_->sent.push_back({e->key_, e->uid_, e->dst_});
+    route(e);
+  }
+
+  void emit(ChannelId ch, std::span<const std::byte> bytes) override {
+    const RecordHeader h{*cur_key_, cur_actor_, ch, 0, static_cast<std::uint32_t>(bytes.size())};
+    append_record(cur_lp_->out.storage(), h, bytes.data());
+  }
+
+  void fail(std::string message) override {
+    if (in_init_) {
+      sh_.fail(std::move(message));
+      return;
+    }
+    // Only a committed event's error stops the run; a speculative one may be rolled back.
+    if (!cur_lp_->error || *cur_key_ < cur_lp_->error->first)
+      cur_lp_->error = std::make_pair(*cur_key_, std::move(message));
+  }
+
+  // Main loop -----------------------------------------------------------------------------------
+  // Runs one actor's init at time 0 (before the worker threads start).
+  void init_actor(ActorId a) {
+    in_init_ = true;
+    cur_lp_ = sh_.lp_ptr[setup_.lp_of[a]];
+    const EventKey init_key{0.0, 0, a, 0};
+    cur_key_ = &init_key;
+    cur_actor_ = a;
+    ctx_.bind(*actors_[a], init_key);
+    actors_[a]->init(ctx_);
+    in_init_ = false;
+  }
+
+  void run() {
+    unsigned idle_spins = 0;
+    while (!sh_.stop.load(std::memory_order_relaxed)) {
+      drain();
+      gvt_step();
+      if (finished_) break;
+      if (!step()) {
+        idle(idle_spins);
+        continue;
+      }
+      idle_spins = 0;
+    }
+    slot_.finished.store(true, std::memory_order_release);
+  }
+
+  // Executes the next allowed event, if any.
+  bool step() {
+    Event* e = next_event();
+    if (e == nullptr) return false;
+    process(e);
+    if (++since_round_ >= gvt_interval_) maybe_start_round();
+    return true;
+  }
+
+  // Takes what other workers sent without handling it (tests reorder deliveries with this).
+  std::vector<Event*> take_inbox() {
+    std::vector<Event*> out;
+    while (Event* e = slot_.inbox.pop()) out.push_back(e);
+    return out;
+  }
+  void deliver(Event* e) {
+    account_receipt(e);
+    receive(e);
+  }
+
+  // Returns every event this worker still holds to a pool. Called on all workers before any is
+  // destroyed: events move between workers, so a block may belong to another worker's slab.
+  void release_all() {
+    for (auto& lp : lps_)
+      for (Index i = lp->processed.begin(); i < lp->processed.end(); ++i) pool_.release(lp->processed[i].ev);
+    while (!heap_.empty()) pool_.release(heap_.pop());
+    for (Event* e : deferred_) pool_.release(e);
+    deferred_.clear();
+    while (Event* e = slot_.inbox.pop()) pool_.release(e);
+    for (auto& lp : lps_) lp->processed.truncate(lp->processed.begin());
+  }
+
+  std::vector<std::unique_ptr<Lp>>& lps() { return lps_; }
+  const EventPool& pool() const { return pool_; }
+  std::uint64_t anti_messages() const { return anti_messages_; }
+  std::uint64_t primary() const { return primary_; }
+  std::uint64_t secondary() const { return secondary_; }
+  bool finished() const { return finished_; }
+  std::uint64_t gvt_violations() const { return gvt_violations_; }
+  std::uint64_t my_round() const { return my_round_; }
+
+  // The loop's steps, public so that tests can drive a worker by hand (OptimisticHarness).
+  Lp& lp_of(const Event* e) { return *sh_.lp_ptr[setup_.lp_of[e->dst_]]; }
+
+  // Delivery ------------------------------------------------------------------------------------
+  void route(Event* e) {
+    const LpId l = setup_.lp_of[e->dst_];
+    const unsigned w = sh_.worker_of_lp[l];
+    if (w == id_) {
+      const Lp& d = *sh_.lp_ptr[l];
+      // Safe to enqueue at once unless it rolls the LP back or may meet an anti-message:
+      // those go through the deferred queue, handled between events.
+      if (!(e->flags_ & Event::kAnti) && d.lvt < e->key_ && d.cancelled.empty())
+        push_pending(e);
+      else
+        deferred_.push_back(e);
+      return;
+    }
+    e->round_ = static_cast<std::uint32_t>(my_round_);
+    ++sent_total_;
+    sh_.slots[w].inbox.push(e);
+  }
+
+  void push_pending(Event* e) {
+    heap_.push(e);
+    pending_bytes_ += static_cast<std::int64_t>(EventPool::block_bytes(e->size_class_));
+  }
+  Event* pop_pending() {
+    Event* e = heap_.pop();
+    pending_bytes_ -= static_cast<std::int64_t>(EventPool::block_bytes(e->size_class_));
+    return e;
+  }
+
+  void drain() {
+    while (Event* e = slot_.inbox.pop()) {
+      account_receipt(e);
+      receive(e);
+    }
+    // Handling one deferred event may defer more (anti-messages of a rollback); index loop.
+    for (std::size_t i = 0; i < deferred_.size(); ++i) receive(deferred_[i]);
+    deferred_.clear();
+  }
+
+  void receive(Event* e) {
+    Lp& lp = lp_of(e);
+    if (e->flags_ & Event::kAnti) {
+      receive_anti(lp, e);
+      return;
+    }
+    if (!lp.cancelled.empty() && lp.cancelled.erase(e->uid_)) {  // its anti came first
+      pool_.release(e);
+      return;
+    }
+    if (e->key_ < lp.lvt) {
+      ++primary_;
+      rollback(lp, first_after(lp, e->key_));
+    }
+    push_pending(e);
+  }
+
+  void receive_anti(Lp& lp, Event* anti) {
+    if (anti->key_ <= lp.lvt) {
+      const Index i = first_at_or_after(lp, anti->key_);
+      if (i < lp.processed.end() && lp.processed[i].ev->key_ == anti->key_ &&
+          lp.processed[i].ev->uid_ == anti->uid_) {
+        Event* twin = lp.processed[i].ev;
+        ++secondary_;
+        rollback(lp, i);
+        twin->flags_ |= Event::kCancelled;  // back in the heap now; dropped when it surfaces
+        pool_.release(anti);
+        return;
+      }
+    }
+    // The twin is pending (lazily removed when popped) or has not arrived yet.
+    lp.cancelled.insert(anti->uid_);
+    pool_.release(anti);
+  }
+
+  Index first_after(Lp& lp, const EventKey& k) {
+    Index lo = lp.commit_idx, hi = lp.processed.end();
+    while (lo < hi) {
+      const Index mid = lo + (hi - lo) / 2;
+      if (k < lp.processed[mid].ev->key_) hi = mid; else lo = mid + 1;
+    }
+    return lo;
+  }
+  Index first_at_or_after(Lp& lp, const EventKey& k) {
+    Index lo = lp.commit_idx, hi = lp.processed.end();
+    while (lo < hi) {
+      const Index mid = lo + (hi - lo) / 2;
+      if (lp.processed[mid].ev->key_ < k) lo = mid + 1; else hi = mid;
+    }
+    return lo;
+  }
+
+  // Execution -----------------------------------------------------------------------------------
+  bool allowed(Time t) const {
+    if (!(t < end_)) return false;
+    const double g = gvt_;
+    if (window_ > 0 && !(t < g + window_) && !(t <= g)) return false;
+    if (throttled_ && !(t <= g + lookahead_)) return false;
+    return true;
+  }
+
+  Event* next_event() {
+    while (!heap_.empty()) {
+      Event* e = heap_.top().ev;
+      if (e->flags_ & Event::kCancelled) {
+        pool_.release(pop_pending());
+        continue;
+      }
+      Lp& lp = lp_of(e);
+      if (!lp.cancelled.empty() && lp.cancelled.erase(e->uid_)) {
+        pool_.release(pop_pending());
+        continue;
+      }
+      if (!allowed(e->key_.time)) return nullptr;
+      return pop_pending();
+    }
+    return nullptr;
+  }
+
+  void save_state(Lp& lp, ActorBase& a) {
+    StateRecord r{lp.state_bytes.end(), a.send_seq_, a.rng_.counter(), a.id(), 0};
+    a.save_state(lp.writer);
+    r.len = static_cast<std::uint32_t>(lp.state_bytes.end() - r.bytes_begin);
+    lp.states.push_back(r);
+    a.saved_epoch_ = lp.epoch;
+  }
+
+  void restore_state(Lp& lp, const StateRecord& r) {
+    ActorBase& a = *actors_[r.actor];
+    reader_.reset(lp.state_bytes.at_ptr(r.bytes_begin), r.len);
+    a.restore_state(reader_);
+    a.send_seq_ = r.send_seq;
+    a.rng_.set_counter(r.rng_counter);
+  }
+
+  void process(Event* e) {
+    if (e->key_.time < gvt_) [[unlikely]]
+      ++gvt_violations_;  // GVT promised nothing below it would run again
+    ActorBase& a = *actors_[e->dst_];
+    Lp& lp = *sh_.lp_ptr[a.lp_];
+    ProcessedEntry pe{e, lp.sent.end(), lp.states.end(), lp.out.end(), false};
+    if (lp.force_ckpt || lp.since_ckpt >= lp.chi) {
+      pe.checkpoint = true;
+      lp.epoch = lp.processed.end();
+      lp.since_ckpt = 0;
+      lp.force_ckpt = false;
+    }
+    ++lp.since_ckpt;
+    if (a.saved_epoch_ != lp.epoch) save_state(lp, a);
+    cur_lp_ = &lp;
+    cur_key_ = &e->key_;
+    cur_actor_ = e->dst_;
+    ctx_.bind(a, e->key_);
+    a.on_event(ctx_, *e);
+    if (setup_.message_log) {
+      const MessageLogRecord rec{e->dst_, e->type_};
+      emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});
+    }
+    lp.processed.push_back(pe);
+    lp.lvt = e->key_;
+    ++lp.stats.processed;
+    ++processed_;
+  }
+
+  // Rollback ------------------------------------------------------------------------------------
+  // Undoes processed entries [first, end): cancels what they sent, puts their events back in the
+  // pending set, restores state from the last checkpoint at or before `first` and coasts forward
+  // to `first` without re-sending.
+  void rollback(Lp& lp, Index first) {
+    const Index end = lp.processed.end();
+    if (first >= end) return;
+    if (lp.processed[first].ev->key_.time < gvt_ || first < lp.commit_idx) [[unlikely]]
+      ++gvt_violations_;
+    ++lp.stats.rollbacks;
+    Index sent_end = lp.sent.end();
+    for (Index i = end; i-- > first;) {
+      ProcessedEntry& pe = lp.processed[i];
+      for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s]);
+      sent_end = pe.sent_begin;
+      push_pending(pe.ev);
+      ++lp.stats.rolled_back;
+    }
+    const ProcessedEntry& f = lp.processed[first];
+    lp.sent.truncate(f.sent_begin);
+    lp.out.truncate(f.out_begin);
+
+    Index c = first;
+    while (!lp.processed[c].checkpoint) --c;  // the first live entry is always a checkpoint
+    const Index rec_end = lp.states.end();
+    const Index cut = f.log_begin;
+    for (Index r = rec_end; r-- > lp.processed[c].log_begin;) restore_state(lp, lp.states[r]);
+    for (Index r = cut; r < rec_end; ++r) actors_[lp.states[r].actor]->saved_epoch_ = kNoEpoch;
+    lp.state_bytes.truncate(cut < rec_end ? lp.states[cut].bytes_begin : lp.state_bytes.end());
+    lp.states.truncate(cut);
+    if (lp.error && !(lp.error->first < f.ev->key_)) lp.error.reset();
+    lp.processed.truncate(first);
+
+    lp.epoch = c;
+    lp.since_ckpt = static_cast<std::uint32_t>(first - c);
+    lp.force_ckpt = (c == first);
+    for (Index i = c; i < first; ++i) {  // coast forward
+      const Event* ev = lp.processed[i].ev;
+      ctx_.bind(*actors_[ev->dst_], ev->key_, /*silent=*/true);
+      actors_[ev->dst_]->on_event(ctx_, *ev);
+    }
+    lp.lvt = first > lp.processed.begin() ? lp.processed[first - 1].ev->key_ : lp.freed_key;
+  }
+
+  void send_anti(const SentRecord& s) {
+    Event* a = pool_.allocate(0);
+    a->key_ = s.key;
+    a->dst_ = s.dst;
+    a->uid_ = s.uid;
+    a->flags_ = Event::kAnti;
+    ++anti_messages_;
+    route(a);
+  }
+
+  // GVT -----------------------------------------------------------------------------------------
+  // Mattern-style two-colour cut in shared memory, without stopping anyone: a worker joins round
+  // r when it notices it (or receives a message sent in round r); it publishes the minimum of its
+  // pending events and how many messages it sent before its cut; messages of the old colour that
+  // arrive later lower its late minimum. The round completes when every worker has cut and every
+  // old-colour message has been received; any worker that sees this computes GVT.
+  void account_receipt(const Event* e) {
+    if (e->round_ > my_round_) cut(e->round_);
+    if (e->round_ < my_round_) {
+      const double t = e->key_.time;
+      if (t < slot_.late_min.load(std::memory_order_relaxed))
+        slot_.late_min.store(t, std::memory_order_relaxed);
+      slot_.recv_old.store(++recv_old_, std::memory_order_release);
+    } else {
+      ++recv_new_;
+    }
+  }
+
+  void cut(std::uint64_t r) {
+    double m = heap_.empty() ? kInf : heap_.top().key.time;
+    for (const Event* d : deferred_) m = std::min(m, d->key_.time);
+    recv_old_ += recv_new_;
+    recv_new_ = 0;
+    slot_.late_min.store(kInf, std::memory_order_relaxed);
+    slot_.local_min.store(m, std::memory_order_relaxed);
+    slot_.sent_before_cut.store(sent_total_, std::memory_order_relaxed);
+    slot_.recv_old.store(recv_old_, std::memory_order_relaxed);
+    slot_.mem_bytes.store(memory_in_use(), std::memory_order_relaxed);
+    slot_.pending_bytes.store(pending_bytes_, std::memory_order_relaxed);
+    slot_.committed.store(committed_, std::memory_order_relaxed);
+    slot_.processed.store(processed_, std::memory_order_relaxed);
+    my_round_ = r;
+    slot_.reported.store(r, std::memory_order_release);
+  }
+
+  void maybe_start_round() {
+    std::uint64_t done = sh_.done_round.load(std::memory_order_acquire);
+    std::uint64_t expected = done;
+    if (sh_.round.load(std::memory_order_relaxed) == done &&
+        sh_.round.compare_exchange_strong(expected, done + 1, std::memory_order_acq_rel))
+      since_round_ = 0;
+  }
+
+  void gvt_step() {
+    const std::uint64_t r = sh_.round.load(std::memory_order_acquire);
+    if (r > my_round_) cut(r);
+    if (my_round_ > sh_.done_round.load(std::memory_order_acquire) && (++complete_polls_ & 63) == 0)
+      try_complete(my_round_);
+    const std::uint64_t done = sh_.done_round.load(std::memory_order_acquire);
+    if (done > seen_round_) {
+      seen_round_ = done;
+      gvt_ = sh_.gvt.load(std::memory_order_acquire);
+      throttled_ = sh_.throttled.load(std::memory_order_relaxed);
+      fossil_collect(gvt_, done);
+      if (!(gvt_ < end_)) finished_ = true;
+    }
+  }
+
+  void try_complete(std::uint64_t r) {
+    std::uint64_t sent = 0, recv = 0;
+    for (auto& s : sh_.slots) {
+      if (s.reported.load(std::memory_order_acquire) < r) return;
+      sent += s.sent_before_cut.load(std::memory_order_relaxed);
+    }
+    for (auto& s : sh_.slots) recv += s.recv_old.load(std::memory_order_acquire);
+    if (recv != sent) return;
+    std::uint64_t expected = r - 1;
+    if (!sh_.claimed.compare_exchange_strong(expected, r, std::memory_order_acq_rel)) return;
+    double g = kInf;
+    std::int64_t mem = 0, pending = 0;
+    for (auto& s : sh_.slots) {
+      g = std::min({g, s.local_min.load(std::memory_order_relaxed),
+                    s.late_min.load(std::memory_order_relaxed)});
+      mem += s.mem_bytes.load(std::memory_order_relaxed);
+      pending += s.pending_bytes.load(std::memory_order_relaxed);
+    }
+    const double old = sh_.gvt.load(std::memory_order_relaxed);
+    if (g < old) {  // cannot happen for a correct cut; counted, and GVT kept monotone
+      ++gvt_violations_;
+      g = old;
+    }
+    update_throttle(mem, pending, g);
+    sh_.gvt.store(g, std::memory_order_release);
+    sh_.done_round.store(r, std::memory_order_release);
+  }
+
+  // At the memory budget, only events within one lookahead of GVT run (the LPs furthest ahead
+  // wait). If what no throttling can reclaim (the pending events) stays above the budget for many
+  // rounds, the budget cannot be met and the run fails with a clear message instead of thrashing.
+  void update_throttle(std::int64_t mem, std::int64_t pending, double g) {
+    if (memory_budget_ == 0) return;
+    const bool over = mem > memory_budget_;
+    const bool was = sh_.throttled.load(std::memory_order_relaxed);
+    const bool now = over || (was && mem > memory_budget_ * 8 / 10);
+    sh_.throttled.store(now, std::memory_order_relaxed);
+    if (now) sh_.throttle_rounds.fetch_add(1, std::memory_order_relaxed);
+    const bool stuck = pending > memory_budget_;
+    const std::uint32_t n = stuck ? sh_.stalled_rounds.fetch_add(1, std::memory_order_relaxed) + 1 : 0;
+    if (!stuck) sh_.stalled_rounds.store(0, std::memory_order_relaxed);
+    if (n >= 16) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "memory budget exhausted: %.1f MB in use (%.1f MB of pending events that no "
+                    "throttling can reclaim) exceeds kernel.memory_mb = %.1f at GVT %.6g; raise "
+                    "the budget (--memory-mb)",
+                    static_cast<double>(mem) / 1048576.0, static_cast<double>(pending) / 1048576.0,
+                    static_cast<double>(memory_budget_) / 1048576.0, g);
+      sh_.fail(buf);
+    }
+  }
+
+  std::int64_t memory_in_use() const {
+    std::int64_t m = pool_.in_use();
+    for (const auto& lp : lps_)
+      m += static_cast<std::int64_t>(lp->processed.live_bytes() + lp->sent.live_bytes() +
+                                     lp->states.live_bytes() + lp->state_bytes.live_bytes() +
+                                     lp->out.live_bytes());
+    return m;
+  }
+
+  void idle(unsigned& spins) {
+    maybe_start_round();
+    if (my_round_ > sh_.done_round.load(std::memory_order_acquire)) try_complete(my_round_);
+    ++spins;
+    if (spins < 64) return;
+    if (spins < 256) {
+      std::this_thread::yield();
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
+
+  // Fossil collection -----------------------------------------------------------------------------
+  // Commits every processed event below GVT (fingerprint, output, errors), then frees what no
+  // rollback can need any more: everything before the newest checkpoint at or below the commit
+  // point.
+  void fossil_collect(double g, std::uint64_t round) {
+    Handoff h = take_spare();
+    h.round = round;
+    h.gvt = g;
+    const double wall = seconds_since(sh_.t0);
+    LpStats wsum;
+    for (auto& lpp : lps_) {
+      Lp& lp = *lpp;
+      commit(lp, g, h.records);
+      free_committed(lp);
+      if (adaptive_chi_) adapt_chi(lp);
+      if (!setup_.options.profile_path.empty()) {
+        const LpStats d{lp.stats.committed - lp.reported.committed,
+                        lp.stats.processed - lp.reported.processed,
+                        lp.stats.rolled_back - lp.reported.rolled_back,
+                        lp.stats.rollbacks - lp.reported.rollbacks};
+        h.rows.push_back({round, wall, g, lp.id, id_, lp.lvt.time, d});
+        wsum.committed += d.committed;
+        wsum.processed += d.processed;
+        wsum.rolled_back += d.rolled_back;
+        wsum.rollbacks += d.rollbacks;
+        lp.reported = lp.stats;
+      }
+    }
+    if (!setup_.options.profile_path.empty())
+      h.rows.push_back({round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top().key.time, wsum});
+    std::stable_sort(h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {
+      return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <
+             reinterpret_cast<const RecordHeader*>(h.records.data.data() + b)->key;
+    });
+    std::lock_guard lock(slot_.handoff_mu);
+    slot_.handoffs.push_back(std::move(h));
+  }
+
+  Handoff take_spare() {
+    std::lock_guard lock(slot_.handoff_mu);
+    if (slot_.spare.empty()) return {};
+    Handoff h = std::move(slot_.spare.back());
+    slot_.spare.pop_back();
+    h.records.clear();
+    h.rows.clear();
+    return h;
+  }
+
+  void commit(Lp& lp, double g, RecordBatch& batch) {
+    Index i = lp.commit_idx;
+    const Index end = lp.processed.end();
+    while (i < end && lp.processed[i].ev->key_.time < g) {
+      const Event& ev = *lp.processed[i].ev;
+      if (lp.error && lp.error->first == ev.key_) {
+        sh_.fail(lp.error->second);
+        return;
+      }
+      sh_.fp.commit(ev);
+      ++i;
+    }
+    lp.stats.committed += i - lp.commit_idx;
+    committed_ += i - lp.commit_idx;
+    // Move the committed output into the batch.
+    const Index out_end = i < end ? lp.processed[i].out_begin : lp.out.end();
+    for (Index o = lp.out.begin(); o < out_end;) {
+      const auto* hdr = reinterpret_cast<const RecordHeader*>(lp.out.at_ptr(o));
+      batch.order.push_back(batch.data.size());
+      append_record(batch.data, *hdr, lp.out.at_ptr(o) + sizeof(RecordHeader));
+      o += record_span(hdr->len);
+    }
+    lp.out.drop_front(out_end);
+    lp.commit_idx = i;
+  }
+
+  void free_committed(Lp& lp) {
+    const Index begin = lp.processed.begin();
+    const Index end = lp.processed.end();
+    const Index ci = lp.commit_idx;
+    Index keep;
+    if (ci == end) {
+      keep = end;
+      lp.force_ckpt = true;  // the next event starts a fresh checkpoint
+    } else {
+      keep = ci;
+      while (!lp.processed[keep].checkpoint) --keep;
+    }
+    if (keep == begin) return;
+    for (Index j = begin; j < keep; ++j) pool_.release(lp.processed[j].ev);
+    lp.freed_key = lp.processed[keep - 1].ev->key_;
+    if (keep < end) {
+      const ProcessedEntry& k = lp.processed[keep];
+      lp.sent.drop_front(k.sent_begin);
+      lp.state_bytes.drop_front(k.log_begin < lp.states.end() ? lp.states[k.log_begin].bytes_begin
+                                                              : lp.state_bytes.end());
+      lp.states.drop_front(k.log_begin);
+    } else {
+      lp.sent.drop_front(lp.sent.end());
+      lp.state_bytes.drop_front(lp.state_bytes.end());
+      lp.states.drop_front(lp.states.end());
+    }
+    lp.processed.drop_front(keep);
+  }
+
+  // The square-root rule of Lin et al.: χ ≈ sqrt(2 · events per rolled-back event), with the
+  // cost of a checkpoint taken as that of an event.
+  void adapt_chi(Lp& lp) {
+    const double good = static_cast<double>(lp.stats.processed - lp.stats.rolled_back);
+    const double bad = static_cast<double>(lp.stats.rolled_back) + 1.0;
+    const double chi = std::sqrt(2.0 * good / bad);
+    lp.chi = static_cast<std::uint32_t>(std::clamp(chi, 1.0, 64.0));
+  }
+
+ private:
+  Shared& sh_;
+  Setup& setup_;
+  std::span<ActorBase* const> actors_;
+  WorkerSlot& slot_;
+  unsigned id_;
+  Context ctx_;
+  EventPool pool_;
+  PendingSet heap_;
+  std::vector<Event*> deferred_;
+  std::vector<std::unique_ptr<Lp>> lps_;
+  StateReader reader_;
+
+  Lp* cur_lp_ = nullptr;
+  const EventKey* cur_key_ = nullptr;
+  ActorId cur_actor_ = 0;
+  bool in_init_ = false;
+  bool finished_ = false;
+  bool throttled_ = false;
+  bool adaptive_chi_ = false;
+
+  Time end_ = 0;
+  double window_ = 0;
+  double lookahead_ = 0;
+  double gvt_ = -kInf;
+  std::int64_t memory_budget_ = 0;
+  unsigned gvt_interval_ = 4096;
+  unsigned since_round_ = 0;
+  unsigned complete_polls_ = 0;
+
+  std::uint64_t uid_counter_ = 0;
+  std::uint64_t my_round_ = 0;
+  std::uint64_t seen_round_ = 0;
+  std::uint64_t sent_total_ = 0;
+  std::uint64_t recv_old_ = 0;
+  std::uint64_t recv_new_ = 0;
+  std::int64_t pending_bytes_ = 0;
+  std::uint64_t processed_ = 0;
+  std::uint64_t committed_ = 0;
+  std::uint64_t anti_messages_ = 0;
+  std::uint64_t primary_ = 0;
+  std::uint64_t secondary_ = 0;
+  std::uint64_t gvt_violations_ = 0;
+};
+
+class ProfileWriter {
+ public:
+  explicit ProfileWriter(const std::string& path) {
+    if (path.empty()) return;
+    f_ = std::fopen(path.c_str(), "w");
+    if (f_ == nullptr) throw RunError(path + ": cannot create profile file");
+    std::fputs("round,wall_s,gvt,kind,id,worker,lvt,processed,committed,rolled_back,rollbacks\n", f_);
+  }
+  ~ProfileWriter() {
+    if (f_) std::fclose(f_);
+  }
+  void write(std::vector<ProfileRow>& rows) {
+    if (!f_) return;
+    std::sort(rows.begin(), rows.end(), [](const ProfileRow& a, const ProfileRow& b) {
+      if (a.round != b.round) return a.round < b.round;
+      if (a.worker != b.worker) return a.worker < b.worker;
+      return a.lp < b.lp;
+    });
+    for (const auto& r : rows)
+      std::fprintf(f_, "%llu,%.6f,%.17g,%s,%lld,%u,%.17g,%llu,%llu,%llu,%llu\n",
+                   static_cast<unsigned long long>(r.round), r.wall, r.gvt, r.lp < 0 ? "worker" : "lp",
+                   static_cast<long long>(r.lp < 0 ? r.worker : r.lp), r.worker, r.lvt,
+                   static_cast<unsigned long long>(r.delta.processed),
+                   static_cast<unsigned long long>(r.delta.committed),
+                   static_cast<unsigned long long>(r.delta.rolled_back),
+                   static_cast<unsigned long long>(r.delta.rollbacks));
+    rows.clear();
+  }
+
+ private:
+  std::FILE* f_ = nullptr;
+};
+
+// The commit thread (the caller's): merges the workers' committed output in key order, writes the
+// profile and the progress line. It never touches an uncommitted event.
+class CommitThread {
+ public:
+  CommitThread(Shared& sh, CommitSink& sink)
+      : sh_(sh), sink_(sink), merger_(sh.slots.size()), profile_(sh.setup.options.profile_path),
+        latest_gvt_(sh.slots.size(), -kInf),
+        progress_(sh.setup.options.progress, "optimistic", sh.setup.options.end_time) {}
+
+  void run_until_workers_finish() {
+    loop();
+    progress_.finish();
+  }
+
+  // Takes every handoff and delivers what all workers have committed (everything when final).
+  void collect(bool final_pass) { collect_pass(final_pass ? kInf : -kInf); }
+
+ private:
+  void loop() {
+    for (;;) {
+      bool all_done = true;
+      for (auto& s : sh_.slots) all_done &= s.finished.load(std::memory_order_acquire);
+      collect_pass(all_done ? kInf : -kInf);
+      if (all_done) break;
+      if (progress_.due()) {
+        std::uint64_t c = 0, p = 0;
+        for (auto& s : sh_.slots) {
+          c += s.committed.load(std::memory_order_relaxed);
+          p += s.processed.load(std::memory_order_relaxed);
+        }
+        progress_.maybe_print(sh_.gvt.load(std::memory_order_relaxed), c, p);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+
+  void collect_pass(double final_bound) {
+    for (std::size_t w = 0; w < sh_.slots.size(); ++w) {
+      auto& s = sh_.slots[w];
+      {
+        std::lock_guard lock(s.handoff_mu);
+        taken_.swap(s.handoffs);
+      }
+      for (auto& h : taken_) {
+        merger_.add(w, h.records);
+        latest_gvt_[w] = std::max(latest_gvt_[w], h.gvt);
+        rows_.insert(rows_.end(), h.rows.begin(), h.rows.end());
+      }
+      {
+        std::lock_guard lock(s.handoff_mu);
+        for (auto& h : taken_) s.spare.push_back(std::move(h));
+      }
+      taken_.clear();
+    }
+    double bound = final_bound;
+    if (bound != kInf) bound = *std::min_element(latest_gvt_.begin(), latest_gvt_.end());
+    if (!sh_.stop.load(std::memory_order_relaxed) || bound == kInf) merger_.deliver_below(bound, sink_);
+    profile_.write(rows_);
+  }
+
+  Shared& sh_;
+  CommitSink& sink_;
+  CommitMerger merger_;
+  ProfileWriter profile_;
+  std::vector<double> latest_gvt_;
+  std::vector<Handoff> taken_;
+  std::vector<ProfileRow> rows_;
+  Progress progress_;
+};
+
+// Shared state, workers and their LPs for one run; the initial events are sent on construction.
+class Cluster {
+ public:
+  explicit Cluster(Setup& setup)
+      : sink(setup.model, setup.options.message_log_path), sh(setup) {
+    sh.t0 = std::chrono::steady_clock::now();
+    for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));
+    sh.worker_of_lp.resize(setup.lps);
+    sh.lp_ptr.resize(setup.lps);
+    for (LpId l = 0; l < setup.lps; ++l) {
+      // Contiguous LPs on one worker: block partitions keep neighbouring actors together.
+      const unsigned w = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);
+      auto lp = std::make_unique<Lp>(l);
+      sh.worker_of_lp[l] = w;
+      sh.lp_ptr[l] = lp.get();
+      workers[w]->add_lp(std::move(lp));
+    }
+    for (ActorId a = 0; a < setup.actors.size(); ++a)
+      workers[sh.worker_of_lp[setup.lp_of[a]]]->init_actor(a);
+  }
+  Cluster(const Cluster&) = delete;
+  Cluster& operator=(const Cluster&) = delete;
+  ~Cluster() {
+    // Events move between workers, so a block may belong to another worker's slab: hand every
+    // event back before any pool dies.
+    for (auto& w : workers) w->release_all();
+  }
+
+  Lp& lp(LpId l) { return *sh.lp_ptr[l]; }
+
+  // Totals over all LPs and workers, after the run.
+  RunStats stats() {
+    RunStats s;
+    s.per_lp.resize(sh.setup.lps);
+    for (auto& w : workers) {
+      for (auto& lp : w->lps()) {
+        s.per_lp[lp->id] = lp->stats;
+        s.events_committed += lp->stats.committed;
+        s.events_processed += lp->stats.processed;
+        s.events_rolled_back += lp->stats.rolled_back;
+        s.rollbacks += lp->stats.rollbacks;
+      }
+      s.anti_messages += w->anti_messages();
+      s.primary_rollbacks += w->primary();
+      s.secondary_rollbacks += w->secondary();
+      s.gvt_violations += w->gvt_violations();
+    }
+    s.gvt_rounds = sh.done_round.load();
+    s.throttle_rounds = sh.throttle_rounds.load();
+    return s;
+  }
+
+  CommitSink sink;
+  Shared sh;
+  std::vector<std::unique_ptr<Worker>> workers;
+};
+
+// Test drivers: a whole GVT round, and a run to the end, on the calling thread.
+inline void run_gvt_round(Cluster& c) {
+  c.workers[0]->maybe_start_round();
+  const std::uint64_t r = c.sh.round.load();
+  for (auto& w : c.workers) {
+    w->drain();
+    w->gvt_step();  // cut
+  }
+  for (auto& w : c.workers) w->drain();  // messages of the old colour
+  c.workers[0]->try_complete(r);
+  for (auto& w : c.workers) w->gvt_step();  // observe GVT, fossil-collect
+}
+
+// Round-robin over the workers, one event each, with a GVT round every `gvt_every` steps.
+inline void run_to_end(Cluster& c, unsigned gvt_every = 16) {
+  CommitThread commit(c.sh, c.sink);
+  for (unsigned n = 0; !c.sh.stop.load(); ++n) {
+    bool all_finished = true;
+    for (auto& w : c.workers) {
+      w->drain();
+      w->gvt_step();
+      if (!w->finished()) {
+        all_finished = false;
+        w->step();
+      }
+    }
+    if (all_finished) break;
+    if (n % gvt_every == 0) run_gvt_round(c);
+    commit.collect(false);
+  }
+  commit.collect(true);
+}
+
+}  // namespace optimistic
+}  // namespace uavwarp::detail
