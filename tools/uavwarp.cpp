@@ -193,7 +193,7 @@ void make_out_dir(const std::string& dir) {
 }
 
 void print_summary(const uavwarp::RunStats& s) {
-  std::printf("%s: %llu events committed in %.3f s (%.4g events/s)\n", s.model.c_str(),
+  std::printf("%s: %llu events committed in %.3f s (%.0f committed events/s)\n", s.model.c_str(),
               static_cast<unsigned long long>(s.events_committed), s.wall_seconds,
               s.committed_events_per_second);
   std::printf("  mode %s, %u thread%s, %u LP%s, efficiency %.4f\n",
@@ -208,12 +208,18 @@ int run(const Args& a) {
   c.options.profile_path = a.profile;
   c.options.message_log_path = a.message_log;
 
+  // Auxiliary runs (the UAV model's target-free twin) before any output exists, so that their
+  // failure leaves nothing behind.
+  c.model->prepare(c.options);
+
   std::vector<std::unique_ptr<PendingFile>> stats_files;
   try {
-    if (!a.out_dir.empty()) make_out_dir(a.out_dir);
+    // The lone file first: if the directory then fails, the file is removed and nothing is left.
     if (!a.stats_json.empty()) stats_files.push_back(std::make_unique<PendingFile>(a.stats_json));
-    if (!a.out_dir.empty())
+    if (!a.out_dir.empty()) {
+      make_out_dir(a.out_dir);
       stats_files.push_back(std::make_unique<PendingFile>(a.out_dir + "/stats.json"));
+    }
     c.model->open_outputs(a.out_dir);
   } catch (const OutputError&) {
     throw;
@@ -224,6 +230,7 @@ int run(const Args& a) {
   const uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
   const std::string json = uavwarp::stats_json(stats);
   for (auto& f : stats_files) f->commit(json);
+  c.model->after_run(stats);
   if (!a.quiet) print_summary(stats);
   return 0;
 }

@@ -579,7 +579,7 @@ class Worker final : public Engine {
       char buf[320];
       std::snprintf(buf, sizeof buf,
                     "memory budget exhausted: %.1f MB in use (%.1f MB of pending events that no "
-                    "throttling can reclaim) exceeds kernel.memory_mb = %.1f at GVT %.6g; raise "
+                    "throttling can reclaim) exceeds kernel.memory_mb = %.3g at GVT %.6g; raise "
                     "the budget (--memory-mb)",
                     static_cast<double>(mem) / 1048576.0, static_cast<double>(pending) / 1048576.0,
                     static_cast<double>(memory_budget_) / 1048576.0, g);
@@ -776,14 +776,21 @@ class ProfileWriter {
   ~ProfileWriter() {
     if (f_) std::fclose(f_);
   }
-  void write(std::vector<ProfileRow>& rows) {
-    if (!f_) return;
+  // Writes, in (round, worker, LP) order, the rows of rounds up to `upto`; keeps the rest for
+  // later, since a worker's rows for a round may arrive a pass after another worker's.
+  void write(std::vector<ProfileRow>& rows, std::uint64_t upto) {
+    if (!f_) {
+      rows.clear();
+      return;
+    }
     std::sort(rows.begin(), rows.end(), [](const ProfileRow& a, const ProfileRow& b) {
       if (a.round != b.round) return a.round < b.round;
       if (a.worker != b.worker) return a.worker < b.worker;
       return a.lp < b.lp;
     });
-    for (const auto& r : rows)
+    const auto stop = std::find_if(rows.begin(), rows.end(), [&](const ProfileRow& r) { return r.round > upto; });
+    for (auto it = rows.begin(); it != stop; ++it) {
+      const ProfileRow& r = *it;
       std::fprintf(f_, "%llu,%.6f,%.17g,%s,%lld,%u,%.17g,%llu,%llu,%llu,%llu\n",
                    static_cast<unsigned long long>(r.round), r.wall, r.gvt, r.lp < 0 ? "worker" : "lp",
                    static_cast<long long>(r.lp < 0 ? r.worker : r.lp), r.worker, r.lvt,
@@ -791,7 +798,8 @@ class ProfileWriter {
                    static_cast<unsigned long long>(r.delta.committed),
                    static_cast<unsigned long long>(r.delta.rolled_back),
                    static_cast<unsigned long long>(r.delta.rollbacks));
-    rows.clear();
+    }
+    rows.erase(rows.begin(), stop);
   }
 
  private:
@@ -844,6 +852,7 @@ class CommitThread {
       for (auto& h : taken_) {
         merger_.add(w, h.records);
         latest_gvt_[w] = std::max(latest_gvt_[w], h.gvt);
+        latest_round_[w] = std::max(latest_round_[w], h.round);
         rows_.insert(rows_.end(), h.rows.begin(), h.rows.end());
       }
       {
@@ -855,7 +864,8 @@ class CommitThread {
     double bound = final_bound;
     if (bound != kInf) bound = *std::min_element(latest_gvt_.begin(), latest_gvt_.end());
     if (!sh_.stop.load(std::memory_order_relaxed) || bound == kInf) merger_.deliver_below(bound, sink_);
-    profile_.write(rows_);
+    profile_.write(rows_, bound == kInf ? ~std::uint64_t{0}
+                                        : *std::min_element(latest_round_.begin(), latest_round_.end()));
   }
 
   Shared& sh_;
@@ -863,6 +873,7 @@ class CommitThread {
   CommitMerger merger_;
   ProfileWriter profile_;
   std::vector<double> latest_gvt_;
+  std::vector<std::uint64_t> latest_round_ = std::vector<std::uint64_t>(sh_.slots.size(), 0);
   std::vector<Handoff> taken_;
   std::vector<ProfileRow> rows_;
   Progress progress_;

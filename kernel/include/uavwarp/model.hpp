@@ -49,7 +49,7 @@ class Model {
   // Files are opened here and written only from on_commit/finish.
   virtual void open_outputs(const std::string& out_dir) { (void)out_dir; }
 
-  // Called once before the run, after open_outputs(). A model may run auxiliary simulations here
+  // Called once before the run, before open_outputs(). A model may run auxiliary simulations here
   // (the UAV model runs its target-free twin to measure the mean navigation time).
   virtual void prepare(const RunOptions& options) { (void)options; }
   // Called once after a successful run with the kernel's statistics (e.g. to write a summary).
