@@ -4,9 +4,9 @@
 // another LP's window (every send is at least one lookahead away), so the workers run their LPs'
 // events in parallel, then meet at a barrier, exchange the messages they sent each other, and
 // start the next window at the earliest pending time. Nothing is ever rolled back.
-#include <boost/fiber/barrier.hpp>
 #include <algorithm>
 #include <atomic>
+#include <barrier>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -72,9 +72,10 @@ struct Shared {
   Setup& setup;
   CommitSink& sink;
   Fingerprint fp;
-  // Boost.Fiber's barrier: it parks the waiting thread's fiber scheduler instead of spinning, so
-  // T workers on fewer cores do not burn the cores the others need.
-  boost::fibers::barrier barrier;
+  // std::barrier spins briefly, then sleeps on a futex. Boost.Fiber's barrier, tried first, parks
+  // the thread's fiber scheduler and costs a scheduler time slice per window when the cores are
+  // shared (bench/bench_concurrency: see kernel/README.md).
+  std::barrier<> barrier;
   std::vector<std::unique_ptr<Worker>> workers;
   std::vector<unsigned> worker_of_lp;
   std::vector<LpStats> per_lp;  // entry l written only by the worker owning LP l
@@ -143,9 +144,9 @@ void Worker::run() {
     if (sh_.failed.load(std::memory_order_relaxed) || !(m < end)) break;
     window_start = m;
     const Time window_end = std::min(end, window_start + la);
-    sh_.barrier.wait();  // everyone has read next_time
+    sh_.barrier.arrive_and_wait();  // everyone has read next_time
     process_window(window_end);
-    sh_.barrier.wait();  // every send of this window is in an outbox
+    sh_.barrier.arrive_and_wait();  // every send of this window is in an outbox
     take_inbound();
     if (id_ == 0) {
       // Commit order: merge every worker's window output by key; report the earliest error.
@@ -170,7 +171,7 @@ void Worker::run() {
         progress.maybe_print(window_end, c, c);
       }
     }
-    sh_.barrier.wait();  // outboxes drained, next_time published, output delivered
+    sh_.barrier.arrive_and_wait();  // outboxes drained, next_time published, output delivered
   }
   progress.finish();
 }
