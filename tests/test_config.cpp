@@ -329,7 +329,8 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   Config c = parse(
       "[run]\nend_time = 20\nseed = 7\n"
       "[kernel]\nmode = \"optimistic\"\nthreads = 4\nlps = 16\npartition = \"round-robin\"\n"
-      "checkpoint_interval = 0\nwindow = 2.5\nmemory_mb = 512\ngvt_interval = 100\n");
+      "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
+      "gvt_interval = 100\n");
   const uavwarp::RunOptions o = uavwarp::read_run_options(c);
   EXPECT_EQ(o.end_time, 20.0);
   EXPECT_EQ(o.seed, 7u);
@@ -339,6 +340,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_EQ(o.partition, uavwarp::Partitioning::round_robin);
   EXPECT_EQ(o.checkpoint_interval, 0u);
   EXPECT_EQ(o.window, 2.5);
+  EXPECT_FALSE(o.adaptive_window);
   EXPECT_EQ(o.memory_mb, 512.0);
   EXPECT_EQ(o.gvt_interval, 100u);
   EXPECT_NO_THROW(c.check_unknown());

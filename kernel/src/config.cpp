@@ -550,6 +550,7 @@ RunOptions read_run_options(Config& c) {
   o.checkpoint_interval = static_cast<unsigned>(
       c.get_int("kernel.checkpoint_interval", o.checkpoint_interval, 0, 1 << 20));
   o.window = c.get_double("kernel.window", o.window, 0.0, kInf);
+  o.adaptive_window = c.get_bool("kernel.adaptive_window", o.adaptive_window);
   o.memory_mb = c.get_double("kernel.memory_mb", o.memory_mb, 0.0, kInf);
   o.gvt_interval =
       static_cast<unsigned>(c.get_int("kernel.gvt_interval", o.gvt_interval, 1, 1 << 30));

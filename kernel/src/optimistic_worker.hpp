@@ -100,6 +100,7 @@ struct alignas(64) WorkerSlot {
   alignas(64) std::atomic<std::uint64_t> reported{0};
   std::atomic<double> local_min{kInf};
   std::atomic<double> late_min{kInf};
+  std::atomic<double> lvt_hint{-kInf};  // roughly where this worker is: a throttle hint, not GVT
   std::atomic<std::uint64_t> sent_before_cut{0};
   std::atomic<std::uint64_t> recv_old{0};
   std::atomic<std::int64_t> mem_bytes{0};
@@ -152,6 +153,7 @@ class Worker final : public Engine {
     const auto& o = setup_.options;
     end_ = o.end_time;
     window_ = o.window;
+    adaptive_ = o.adaptive_window && sh.setup.threads > 1;
     adaptive_chi_ = o.checkpoint_interval == 0;
     gvt_interval_ = std::max(1u, o.gvt_interval);
     memory_budget_ = o.memory_mb > 0 ? static_cast<std::int64_t>(o.memory_mb * 1048576.0) : 0;
@@ -217,6 +219,7 @@ class Worker final : public Engine {
 
   // Executes the next allowed event, if any.
   bool step() {
+    if (adaptive_ && (++hint_count_ & 31) == 0) refresh_hints();
     Event* e = next_event();
     if (e == nullptr) return false;
     process(e);
@@ -356,7 +359,32 @@ class Worker final : public Engine {
     const double g = gvt_;
     if (window_ > 0 && !(t < g + window_) && !(t <= g)) return false;
     if (throttled_ && !(t <= g + lookahead_)) return false;
+    if (adaptive_ && t > slowest_ + lead_ && t > g) return false;
     return true;
+  }
+
+  // Publishes where this worker is and reads where the slowest one is (every few events: the
+  // hint only steers optimism, correctness never depends on it).
+  void refresh_hints() {
+    const double mine = heap_.empty() ? kInf : heap_.top().key.time;
+    slot_.lvt_hint.store(mine, std::memory_order_relaxed);
+    double m = kInf;
+    for (const auto& s : sh_.slots) m = std::min(m, s.lvt_hint.load(std::memory_order_relaxed));
+    slowest_ = m;
+  }
+
+  // AIMD on the lead allowed over the slowest worker, in units of GVT progress per round: shrink
+  // while more than 1% of the work since the last round was rolled back, grow otherwise.
+  void adapt_lead(double g) {
+    if (!adaptive_) return;
+    const std::uint64_t p = processed_ - lead_processed_, rb = rolled_back_ - lead_rolled_back_;
+    lead_processed_ = processed_;
+    lead_rolled_back_ = rolled_back_;
+    if (std::isfinite(lead_gvt_) && std::isfinite(g) && g > lead_gvt_)
+      gvt_step_ = gvt_step_ > 0 ? 0.8 * gvt_step_ + 0.2 * (g - lead_gvt_) : g - lead_gvt_;
+    lead_gvt_ = g;
+    if (p > 0) lead_units_ = rb * 100 > p ? std::max(1.0, lead_units_ * 0.75) : std::min(64.0, lead_units_ + 0.5);
+    lead_ = gvt_step_ > 0 ? lead_units_ * gvt_step_ : kInf;
   }
 
   Event* next_event() {
@@ -439,6 +467,7 @@ class Worker final : public Engine {
       sent_end = pe.sent_begin;
       push_pending(pe.ev);
       ++lp.stats.rolled_back;
+      ++rolled_back_;
     }
     const ProcessedEntry& f = lp.processed[first];
     lp.sent.truncate(f.sent_begin);
@@ -530,6 +559,7 @@ class Worker final : public Engine {
       gvt_ = sh_.gvt.load(std::memory_order_acquire);
       throttled_ = sh_.throttled.load(std::memory_order_relaxed);
       fossil_collect(gvt_, done);
+      adapt_lead(gvt_);
       if (!(gvt_ < end_)) finished_ = true;
     }
   }
@@ -597,6 +627,7 @@ class Worker final : public Engine {
   }
 
   void idle(unsigned& spins) {
+    if (adaptive_) refresh_hints();
     maybe_start_round();
     if (my_round_ > sh_.done_round.load(std::memory_order_acquire)) try_complete(my_round_);
     ++spins;
@@ -740,6 +771,16 @@ class Worker final : public Engine {
   bool finished_ = false;
   bool throttled_ = false;
   bool adaptive_chi_ = false;
+  bool adaptive_ = false;
+  double slowest_ = -kInf;  // slowest worker's hint
+  double lead_ = kInf;      // allowed lead over it
+  double lead_units_ = 8.0;
+  double gvt_step_ = 0.0;   // smoothed GVT progress per round
+  double lead_gvt_ = -kInf;
+  std::uint64_t lead_processed_ = 0;
+  std::uint64_t lead_rolled_back_ = 0;
+  std::uint64_t rolled_back_ = 0;
+  unsigned hint_count_ = 0;
 
   Time end_ = 0;
   double window_ = 0;

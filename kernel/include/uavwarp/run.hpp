@@ -27,6 +27,9 @@ struct RunOptions {
   // Optimistic knobs.
   unsigned checkpoint_interval = 1;  // χ: save state every χ events per LP; 0 = adaptive
   double window = 0.0;               // execute only events below GVT + window; 0 = unbounded
+  // Keep each worker within an adaptive distance of the slowest one (AIMD on the rolled-back
+  // share), so a worker that is descheduled or slower does not make the others run far ahead.
+  bool adaptive_window = true;
   double memory_mb = 0.0;            // throttle optimism at this budget; 0 = unlimited
   unsigned gvt_interval = 4096;      // events a worker processes between GVT rounds
   // Reporting.
