@@ -30,7 +30,8 @@ inline std::size_t record_span(std::uint32_t len) {
   return sizeof(RecordHeader) + ((len + 7u) & ~std::size_t{7});
 }
 
-inline void append_record(std::vector<std::byte>& buf, const RecordHeader& h, const std::byte* data) {
+inline void append_record(std::vector<std::byte>& buf, const RecordHeader& h,
+                          const std::byte* data) {
   const std::size_t at = buf.size();
   buf.resize(at + record_span(h.len));
   std::memcpy(buf.data() + at, &h, sizeof h);

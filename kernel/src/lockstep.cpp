@@ -38,7 +38,8 @@ class Worker final : public Engine {
     append_record(records_.data, h, bytes.data());
   }
   void fail(std::string message) override {
-    if (!error_ || *cur_key_ < error_->first) error_ = std::make_pair(*cur_key_, std::move(message));
+    if (!error_ || *cur_key_ < error_->first)
+      error_ = std::make_pair(*cur_key_, std::move(message));
   }
 
   void init_actor(ActorId a);
@@ -85,7 +86,10 @@ struct Shared {
 };
 
 Worker::Worker(Shared& sh, unsigned id)
-    : outbox(sh.setup.threads), sh_(sh), id_(id), ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())) {}
+    : outbox(sh.setup.threads),
+      sh_(sh),
+      id_(id),
+      ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())) {}
 
 void Worker::send(Event* e, Time delay) {
   const Time la = sh_.setup.model.lookahead();
@@ -94,10 +98,11 @@ void Worker::send(Event* e, Time delay) {
     const std::string type = sh_.setup.model.message_name(e->type_);
     pool_.release(e);
     char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "lock-step mode: actor %u sent a '%s' message with delay %.17g, below the model's "
-                  "lookahead %.17g (at time %.17g)",
-                  src, type.c_str(), delay, la, cur_key_->time);
+    std::snprintf(
+        buf, sizeof buf,
+        "lock-step mode: actor %u sent a '%s' message with delay %.17g, below the model's "
+        "lookahead %.17g (at time %.17g)",
+        src, type.c_str(), delay, la, cur_key_->time);
     fail(buf);
     return;
   }
@@ -152,7 +157,8 @@ void Worker::run() {
       // Commit order: merge every worker's window output by key; report the earliest error.
       const std::pair<EventKey, std::string>* first_error = nullptr;
       for (auto& w : sh_.workers)
-        if (w->error_ && (!first_error || w->error_->first < first_error->first)) first_error = &*w->error_;
+        if (w->error_ && (!first_error || w->error_->first < first_error->first))
+          first_error = &*w->error_;
       if (first_error) {
         sh_.failure = first_error->second;
         sh_.failed.store(true, std::memory_order_relaxed);
@@ -203,7 +209,8 @@ RunStats run_lockstep(Setup& setup) {
   const auto t0 = std::chrono::steady_clock::now();
   CommitSink sink(setup.model, setup.options.message_log_path);
   Shared sh(setup, sink);
-  for (unsigned w = 0; w < setup.threads; ++w) sh.workers.push_back(std::make_unique<Worker>(sh, w));
+  for (unsigned w = 0; w < setup.threads; ++w)
+    sh.workers.push_back(std::make_unique<Worker>(sh, w));
   sh.worker_of_lp.resize(setup.lps);
   for (LpId l = 0; l < setup.lps; ++l)
     sh.worker_of_lp[l] = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);

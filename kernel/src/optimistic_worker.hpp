@@ -242,7 +242,8 @@ class Worker final : public Engine {
   // destroyed: events move between workers, so a block may belong to another worker's slab.
   void release_all() {
     for (auto& lp : lps_)
-      for (Index i = lp->processed.begin(); i < lp->processed.end(); ++i) pool_.release(lp->processed[i].ev);
+      for (Index i = lp->processed.begin(); i < lp->processed.end(); ++i)
+        pool_.release(lp->processed[i].ev);
     while (!heap_.empty()) pool_.release(heap_.pop());
     for (Event* e : deferred_) pool_.release(e);
     deferred_.clear();
@@ -264,6 +265,11 @@ class Worker final : public Engine {
 
   // Delivery ------------------------------------------------------------------------------------
   void route(Event* e) {
+    if (e->dst_ == cur_actor_ && !in_init_ && !(e->flags_ & Event::kAnti) &&
+        cancelled_total_ == 0) {
+      push_pending(e);  // to the actor being run: later than anything its LP has processed
+      return;
+    }
     const LpId l = setup_.lp_of[e->dst_];
     const unsigned w = sh_.worker_of_lp[l];
     if (w == id_) {
@@ -307,7 +313,8 @@ class Worker final : public Engine {
       receive_anti(lp, e);
       return;
     }
-    if (!lp.cancelled.empty() && lp.cancelled.erase(e->uid_)) {  // its anti came first
+    if (cancelled_total_ && lp.cancelled.erase(e->uid_)) {  // its anti came first
+      --cancelled_total_;
       pool_.release(e);
       return;
     }
@@ -332,7 +339,7 @@ class Worker final : public Engine {
       }
     }
     // The twin is pending (lazily removed when popped) or has not arrived yet.
-    lp.cancelled.insert(anti->uid_);
+    if (lp.cancelled.insert(anti->uid_)) ++cancelled_total_;
     pool_.release(anti);
   }
 
@@ -340,7 +347,10 @@ class Worker final : public Engine {
     Index lo = lp.commit_idx, hi = lp.processed.end();
     while (lo < hi) {
       const Index mid = lo + (hi - lo) / 2;
-      if (k < lp.processed[mid].ev->key_) hi = mid; else lo = mid + 1;
+      if (k < lp.processed[mid].ev->key_)
+        hi = mid;
+      else
+        lo = mid + 1;
     }
     return lo;
   }
@@ -348,7 +358,10 @@ class Worker final : public Engine {
     Index lo = lp.commit_idx, hi = lp.processed.end();
     while (lo < hi) {
       const Index mid = lo + (hi - lo) / 2;
-      if (lp.processed[mid].ev->key_ < k) lo = mid + 1; else hi = mid;
+      if (lp.processed[mid].ev->key_ < k)
+        lo = mid + 1;
+      else
+        hi = mid;
     }
     return lo;
   }
@@ -383,7 +396,9 @@ class Worker final : public Engine {
     if (std::isfinite(lead_gvt_) && std::isfinite(g) && g > lead_gvt_)
       gvt_step_ = gvt_step_ > 0 ? 0.8 * gvt_step_ + 0.2 * (g - lead_gvt_) : g - lead_gvt_;
     lead_gvt_ = g;
-    if (p > 0) lead_units_ = rb * 100 > p ? std::max(1.0, lead_units_ * 0.75) : std::min(64.0, lead_units_ + 0.5);
+    if (p > 0)
+      lead_units_ =
+          rb * 100 > p ? std::max(1.0, lead_units_ * 0.75) : std::min(64.0, lead_units_ + 0.5);
     lead_ = gvt_step_ > 0 ? lead_units_ * gvt_step_ : kInf;
   }
 
@@ -394,8 +409,8 @@ class Worker final : public Engine {
         pool_.release(pop_pending());
         continue;
       }
-      Lp& lp = lp_of(e);
-      if (!lp.cancelled.empty() && lp.cancelled.erase(e->uid_)) {
+      if (cancelled_total_ && lp_of(e).cancelled.erase(e->uid_)) {
+        --cancelled_total_;
         pool_.release(pop_pending());
         continue;
       }
@@ -603,7 +618,8 @@ class Worker final : public Engine {
     sh_.throttled.store(now, std::memory_order_relaxed);
     if (now) sh_.throttle_rounds.fetch_add(1, std::memory_order_relaxed);
     const bool stuck = pending > memory_budget_;
-    const std::uint32_t n = stuck ? sh_.stalled_rounds.fetch_add(1, std::memory_order_relaxed) + 1 : 0;
+    const std::uint32_t n =
+        stuck ? sh_.stalled_rounds.fetch_add(1, std::memory_order_relaxed) + 1 : 0;
     if (!stuck) sh_.stalled_rounds.store(0, std::memory_order_relaxed);
     if (n >= 16) {
       char buf[320];
@@ -668,11 +684,13 @@ class Worker final : public Engine {
       }
     }
     if (!setup_.options.profile_path.empty())
-      h.rows.push_back({round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top().key.time, wsum});
-    std::stable_sort(h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {
-      return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <
-             reinterpret_cast<const RecordHeader*>(h.records.data.data() + b)->key;
-    });
+      h.rows.push_back(
+          {round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top().key.time, wsum});
+    std::stable_sort(
+        h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {
+          return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <
+                 reinterpret_cast<const RecordHeader*>(h.records.data.data() + b)->key;
+        });
     std::lock_guard lock(slot_.handoff_mu);
     slot_.handoffs.push_back(std::move(h));
   }
@@ -775,12 +793,13 @@ class Worker final : public Engine {
   double slowest_ = -kInf;  // slowest worker's hint
   double lead_ = kInf;      // allowed lead over it
   double lead_units_ = 8.0;
-  double gvt_step_ = 0.0;   // smoothed GVT progress per round
+  double gvt_step_ = 0.0;  // smoothed GVT progress per round
   double lead_gvt_ = -kInf;
   std::uint64_t lead_processed_ = 0;
   std::uint64_t lead_rolled_back_ = 0;
   std::uint64_t rolled_back_ = 0;
   unsigned hint_count_ = 0;
+  std::size_t cancelled_total_ = 0;  // entries in this worker's LPs' cancel sets
 
   Time end_ = 0;
   double window_ = 0;
@@ -812,7 +831,8 @@ class ProfileWriter {
     if (path.empty()) return;
     f_ = std::fopen(path.c_str(), "w");
     if (f_ == nullptr) throw RunError(path + ": cannot create profile file");
-    std::fputs("round,wall_s,gvt,kind,id,worker,lvt,processed,committed,rolled_back,rollbacks\n", f_);
+    std::fputs("round,wall_s,gvt,kind,id,worker,lvt,processed,committed,rolled_back,rollbacks\n",
+               f_);
   }
   ~ProfileWriter() {
     if (f_) std::fclose(f_);
@@ -829,13 +849,14 @@ class ProfileWriter {
       if (a.worker != b.worker) return a.worker < b.worker;
       return a.lp < b.lp;
     });
-    const auto stop = std::find_if(rows.begin(), rows.end(), [&](const ProfileRow& r) { return r.round > upto; });
+    const auto stop =
+        std::find_if(rows.begin(), rows.end(), [&](const ProfileRow& r) { return r.round > upto; });
     for (auto it = rows.begin(); it != stop; ++it) {
       const ProfileRow& r = *it;
       std::fprintf(f_, "%llu,%.6f,%.17g,%s,%lld,%u,%.17g,%llu,%llu,%llu,%llu\n",
-                   static_cast<unsigned long long>(r.round), r.wall, r.gvt, r.lp < 0 ? "worker" : "lp",
-                   static_cast<long long>(r.lp < 0 ? r.worker : r.lp), r.worker, r.lvt,
-                   static_cast<unsigned long long>(r.delta.processed),
+                   static_cast<unsigned long long>(r.round), r.wall, r.gvt,
+                   r.lp < 0 ? "worker" : "lp", static_cast<long long>(r.lp < 0 ? r.worker : r.lp),
+                   r.worker, r.lvt, static_cast<unsigned long long>(r.delta.processed),
                    static_cast<unsigned long long>(r.delta.committed),
                    static_cast<unsigned long long>(r.delta.rolled_back),
                    static_cast<unsigned long long>(r.delta.rollbacks));
@@ -852,7 +873,10 @@ class ProfileWriter {
 class CommitThread {
  public:
   CommitThread(Shared& sh, CommitSink& sink)
-      : sh_(sh), sink_(sink), merger_(sh.slots.size()), profile_(sh.setup.options.profile_path),
+      : sh_(sh),
+        sink_(sink),
+        merger_(sh.slots.size()),
+        profile_(sh.setup.options.profile_path),
         latest_gvt_(sh.slots.size(), -kInf),
         progress_(sh.setup.options.progress, "optimistic", sh.setup.options.end_time) {}
 
@@ -904,9 +928,11 @@ class CommitThread {
     }
     double bound = final_bound;
     if (bound != kInf) bound = *std::min_element(latest_gvt_.begin(), latest_gvt_.end());
-    if (!sh_.stop.load(std::memory_order_relaxed) || bound == kInf) merger_.deliver_below(bound, sink_);
-    profile_.write(rows_, bound == kInf ? ~std::uint64_t{0}
-                                        : *std::min_element(latest_round_.begin(), latest_round_.end()));
+    if (!sh_.stop.load(std::memory_order_relaxed) || bound == kInf)
+      merger_.deliver_below(bound, sink_);
+    profile_.write(rows_, bound == kInf
+                              ? ~std::uint64_t{0}
+                              : *std::min_element(latest_round_.begin(), latest_round_.end()));
   }
 
   Shared& sh_;
@@ -923,8 +949,7 @@ class CommitThread {
 // Shared state, workers and their LPs for one run; the initial events are sent on construction.
 class Cluster {
  public:
-  explicit Cluster(Setup& setup)
-      : sink(setup.model, setup.options.message_log_path), sh(setup) {
+  explicit Cluster(Setup& setup) : sink(setup.model, setup.options.message_log_path), sh(setup) {
     sh.t0 = std::chrono::steady_clock::now();
     for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));
     sh.worker_of_lp.resize(setup.lps);

@@ -16,18 +16,24 @@ namespace uavwarp {
 
 std::string_view to_string(Mode m) {
   switch (m) {
-    case Mode::sequential: return "sequential";
-    case Mode::lockstep: return "lockstep";
-    case Mode::optimistic: return "optimistic";
+    case Mode::sequential:
+      return "sequential";
+    case Mode::lockstep:
+      return "lockstep";
+    case Mode::optimistic:
+      return "optimistic";
   }
   return "?";
 }
 
 std::string_view to_string(Partitioning p) {
   switch (p) {
-    case Partitioning::block: return "block";
-    case Partitioning::round_robin: return "round-robin";
-    case Partitioning::model: return "model";
+    case Partitioning::block:
+      return "block";
+    case Partitioning::round_robin:
+      return "round-robin";
+    case Partitioning::model:
+      return "model";
   }
   return "?";
 }
@@ -51,9 +57,10 @@ std::vector<LpId> partition_round_robin(std::uint64_t actors, LpId lps) {
 }
 
 void Context::bad_send(ActorId dst, Time delay, MsgType type) {
-  std::string why = dst >= actor_count_ ? "to actor " + std::to_string(dst) + ", which does not exist"
-                                        : "with delay " + std::to_string(delay) +
-                                              " (delays must be finite and >= 0)";
+  std::string why =
+      dst >= actor_count_
+          ? "to actor " + std::to_string(dst) + ", which does not exist"
+          : "with delay " + std::to_string(delay) + " (delays must be finite and >= 0)";
   engine_->fail("actor " + std::to_string(actor_->id()) + " at time " + std::to_string(now()) +
                 " sent a message of type " + std::to_string(type) + " " + why);
 }
@@ -70,8 +77,8 @@ Setup prepare(Model& model, const RunOptions& options) {
     a->send_seq_ = 0;
     a->rng_ = Rng(options.seed, i);
   }
-  unsigned threads = options.threads == 0 ? std::max(1u, std::thread::hardware_concurrency())
-                                          : options.threads;
+  unsigned threads =
+      options.threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : options.threads;
   if (options.mode == Mode::sequential) threads = 1;
   unsigned lps = options.lps;
   if (lps == 0) {
@@ -83,8 +90,12 @@ Setup prepare(Model& model, const RunOptions& options) {
   s.threads = threads;
   s.lps = lps;
   switch (options.partition) {
-    case Partitioning::block: s.lp_of = partition_block(n, lps); break;
-    case Partitioning::round_robin: s.lp_of = partition_round_robin(n, lps); break;
+    case Partitioning::block:
+      s.lp_of = partition_block(n, lps);
+      break;
+    case Partitioning::round_robin:
+      s.lp_of = partition_round_robin(n, lps);
+      break;
     case Partitioning::model:
       s.lp_of = model.partition(lps);
       if (s.lp_of.empty()) s.lp_of = partition_block(n, lps);
@@ -104,7 +115,8 @@ Setup prepare(Model& model, const RunOptions& options) {
 CommitSink::CommitSink(Model& model, const std::string& path) : model_(model) {
   if (path.empty()) return;
   log_ = std::fopen(path.c_str(), "w");
-  if (log_ == nullptr) throw RunError(path + ": cannot create message log: " + std::strerror(errno));
+  if (log_ == nullptr)
+    throw RunError(path + ": cannot create message log: " + std::strerror(errno));
   std::fputs("time,sender,receiver,type\n", log_);
 }
 
@@ -124,7 +136,10 @@ void CommitSink::deliver(const OutputRecord& r) {
 }
 
 Progress::Progress(bool enabled, std::string_view mode, Time end)
-    : enabled_(enabled), mode_(mode), end_(end), start_(std::chrono::steady_clock::now()),
+    : enabled_(enabled),
+      mode_(mode),
+      end_(end),
+      start_(std::chrono::steady_clock::now()),
       last_(start_) {}
 
 bool Progress::due() const {
@@ -136,8 +151,10 @@ void Progress::maybe_print(Time gvt, std::uint64_t committed, std::uint64_t proc
   const auto now = std::chrono::steady_clock::now();
   const double dt = std::chrono::duration<double>(now - last_).count();
   const double rate = static_cast<double>(committed - last_committed_) / dt;
-  const double eff = processed ? 100.0 * static_cast<double>(committed) / static_cast<double>(processed) : 100.0;
-  std::fprintf(stderr, "\r[%s] gvt %.6g / %.6g  committed %" PRIu64 "  %.3g ev/s  efficiency %.1f%%   ",
+  const double eff =
+      processed ? 100.0 * static_cast<double>(committed) / static_cast<double>(processed) : 100.0;
+  std::fprintf(stderr,
+               "\r[%s] gvt %.6g / %.6g  committed %" PRIu64 "  %.3g ev/s  efficiency %.1f%%   ",
                mode_.c_str(), gvt, end_, committed, rate, eff);
   std::fflush(stderr);
   last_ = now;
@@ -168,9 +185,9 @@ void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::ti
   s.actors = setup.actors.size();
   s.seed = setup.options.seed;
   s.end_time = setup.options.end_time;
-  s.efficiency = s.events_processed
-                     ? static_cast<double>(s.events_committed) / static_cast<double>(s.events_processed)
-                     : 1.0;
+  s.efficiency = s.events_processed ? static_cast<double>(s.events_committed) /
+                                          static_cast<double>(s.events_processed)
+                                    : 1.0;
   s.committed_events_per_second =
       s.wall_seconds > 0 ? static_cast<double>(s.events_committed) / s.wall_seconds : 0.0;
   s.peak_rss_mb = peak_rss_mb();
@@ -181,9 +198,12 @@ void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::ti
 RunStats run(Model& model, const RunOptions& options) {
   detail::Setup setup = detail::prepare(model, options);
   switch (options.mode) {
-    case Mode::sequential: return detail::run_sequential(setup);
-    case Mode::lockstep: return detail::run_lockstep(setup);
-    case Mode::optimistic: return detail::run_optimistic(setup);
+    case Mode::sequential:
+      return detail::run_sequential(setup);
+    case Mode::lockstep:
+      return detail::run_lockstep(setup);
+    case Mode::optimistic:
+      return detail::run_optimistic(setup);
   }
   throw RunError("unknown mode");
 }

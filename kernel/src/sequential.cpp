@@ -51,7 +51,9 @@ class SequentialEngine final : public Engine {
       a.on_event(ctx, *e);
       if (setup_.message_log) {
         const MessageLogRecord rec{e->dst_, e->type_};
-        sink_.deliver({e->key_, e->dst_, kMessageLogChannel,
+        sink_.deliver({e->key_,
+                       e->dst_,
+                       kMessageLogChannel,
                        {reinterpret_cast<const std::byte*>(&rec), sizeof rec}});
       }
       fp.commit(*e);

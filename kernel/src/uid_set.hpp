@@ -14,12 +14,14 @@ class UidSet {
   bool empty() const noexcept { return size_ == 0; }
   std::size_t size() const noexcept { return size_; }
 
-  void insert(std::uint64_t uid) {
-    if ((size_ + tombs_ + 1) * 2 > slots_.size()) rehash(slots_.empty() ? 64 : slots_.size() * (size_ * 4 > slots_.size() ? 2 : 1));
+  // Adds uid; false if it was already there.
+  bool insert(std::uint64_t uid) {
+    if ((size_ + tombs_ + 1) * 2 > slots_.size())
+      rehash(slots_.empty() ? 64 : slots_.size() * (size_ * 4 > slots_.size() ? 2 : 1));
     std::size_t i = slot(uid);
     std::size_t tomb = kNone;
     while (slots_[i] != 0) {
-      if (slots_[i] == uid) return;
+      if (slots_[i] == uid) return false;
       if (slots_[i] == kTomb && tomb == kNone) tomb = i;
       i = (i + 1) & (slots_.size() - 1);
     }
@@ -29,6 +31,7 @@ class UidSet {
     }
     slots_[i] = uid;
     ++size_;
+    return true;
   }
 
   // Removes uid; true if it was there.
@@ -61,7 +64,7 @@ class UidSet {
     slots_.assign(n, 0);
     size_ = tombs_ = 0;
     for (std::uint64_t u : old)
-      if (u != 0 && u != kTomb) insert(u);
+      if (u != 0 && u != kTomb) (void)insert(u);
   }
 
   std::vector<std::uint64_t> slots_;

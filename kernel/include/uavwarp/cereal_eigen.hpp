@@ -8,8 +8,8 @@
 namespace cereal {
 
 template <class Archive, class S, int R, int C, int O, int MR, int MC>
-  requires(R != Eigen::Dynamic && C != Eigen::Dynamic)
-void serialize(Archive& ar, Eigen::Matrix<S, R, C, O, MR, MC>& m) {
+requires(R != Eigen::Dynamic &&
+         C != Eigen::Dynamic) void serialize(Archive& ar, Eigen::Matrix<S, R, C, O, MR, MC>& m) {
   for (Eigen::Index i = 0; i < m.size(); ++i) ar(m.data()[i]);
 }
 

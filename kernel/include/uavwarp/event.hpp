@@ -1,21 +1,21 @@
 // Events: what travels between actors, and the total order the kernel executes them in.
 #pragma once
 
+#include <atomic>
 #include <cassert>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
-#include <atomic>
 #include <new>
 #include <span>
 
 namespace uavwarp {
 
-using Time = double;               // virtual time
-using ActorId = std::uint32_t;     // stable actor address, 0..actors-1
-using LpId = std::uint32_t;        // logical process (rollback unit)
-using MsgType = std::uint16_t;     // model-defined message type tag
-using ChannelId = std::uint16_t;   // model-defined output channel (committed-only output)
+using Time = double;              // virtual time
+using ActorId = std::uint32_t;    // stable actor address, 0..actors-1
+using LpId = std::uint32_t;       // logical process (rollback unit)
+using MsgType = std::uint16_t;    // model-defined message type tag
+using ChannelId = std::uint16_t;  // model-defined output channel (committed-only output)
 
 inline constexpr std::size_t kPayloadAlign = 16;
 
@@ -72,7 +72,7 @@ struct Event {
   std::uint64_t digest_ = 0;  // digest of the payload, taken at send (fingerprint input)
   std::atomic<Event*> next_{nullptr};  // intrusive link: free lists and inter-worker inboxes
   ActorId dst_ = 0;
-  std::uint32_t size_ = 0;    // payload bytes
+  std::uint32_t size_ = 0;  // payload bytes
   MsgType type_ = 0;
   std::uint8_t flags_ = 0;
   std::uint8_t size_class_ = 0;  // owned by the EventPool

@@ -33,7 +33,7 @@ class DigestArchive : public cereal::OutputArchive<DigestArchive, cereal::AllowE
 };
 
 template <class T>
-  requires std::is_arithmetic_v<T>
+requires std::is_arithmetic_v<T>
 void CEREAL_SAVE_FUNCTION_NAME(DigestArchive& ar, const T& t) {
   if constexpr (std::is_floating_point_v<T>)
     ar.digest.add(static_cast<double>(t));
@@ -59,7 +59,7 @@ concept CerealSavable = cereal::traits::is_output_serializable<M, DigestArchive>
 template <class M>
 concept Message = std::is_trivially_copyable_v<M> && requires {
   { M::kType } -> std::convertible_to<MsgType>;
-} && (alignof(M) <= kPayloadAlign);
+} &&(alignof(M) <= kPayloadAlign);
 
 template <class M>
 std::uint64_t message_digest(const M& m) {
@@ -69,9 +69,8 @@ std::uint64_t message_digest(const M& m) {
     DigestArchive ar;
     ar(m);
     return ar.digest.value();
-  } else if constexpr (std::has_unique_object_representations_v<M> || requires {
-                         requires M::kDigestBytes;
-                       }) {
+  } else if constexpr (std::has_unique_object_representations_v<M> ||
+                       requires { requires M::kDigestBytes; }) {
     Digest d;
     d.add_bytes({reinterpret_cast<const std::byte*>(&m), sizeof(M)});
     return d.value();

@@ -19,9 +19,9 @@ std::string_view to_string(Partitioning p);
 
 struct RunOptions {
   Mode mode = Mode::sequential;
-  unsigned threads = 1;  // worker threads; 0 = all hardware threads
-  unsigned lps = 0;      // logical processes; 0 = automatic
-  Time end_time = 100.0; // events with time < end_time are executed
+  unsigned threads = 1;   // worker threads; 0 = all hardware threads
+  unsigned lps = 0;       // logical processes; 0 = automatic
+  Time end_time = 100.0;  // events with time < end_time are executed
   std::uint64_t seed = 1;
   Partitioning partition = Partitioning::block;
   // Optimistic knobs.
@@ -30,12 +30,12 @@ struct RunOptions {
   // Keep each worker within an adaptive distance of the slowest one (AIMD on the rolled-back
   // share), so a worker that is descheduled or slower does not make the others run far ahead.
   bool adaptive_window = true;
-  double memory_mb = 0.0;            // throttle optimism at this budget; 0 = unlimited
-  unsigned gvt_interval = 4096;      // events a worker processes between GVT rounds
+  double memory_mb = 0.0;        // throttle optimism at this budget; 0 = unlimited
+  unsigned gvt_interval = 4096;  // events a worker processes between GVT rounds
   // Reporting.
-  bool progress = false;        // a progress line on stderr about once a second
-  std::string profile_path;     // --profile CSV; empty = none
-  std::string message_log_path; // committed message log; empty = none
+  bool progress = false;         // a progress line on stderr about once a second
+  std::string profile_path;      // --profile CSV; empty = none
+  std::string message_log_path;  // committed message log; empty = none
 };
 
 struct LpStats {
