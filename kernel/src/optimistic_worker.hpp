@@ -792,7 +792,8 @@ class Worker final : public Engine {
   bool adaptive_ = false;
   double slowest_ = -kInf;  // slowest worker's hint
   double lead_ = kInf;      // allowed lead over it
-  double lead_units_ = 8.0;
+  static constexpr double kMinLead = 0.25, kMaxLead = 64.0;
+  double lead_units_ = 2.0;
   double gvt_step_ = 0.0;  // smoothed GVT progress per round
   double lead_gvt_ = -kInf;
   std::uint64_t lead_processed_ = 0;
