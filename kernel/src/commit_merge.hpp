@@ -84,6 +84,8 @@ class CommitMerger {
   }
 
  private:
+  // Drops delivered records. A batch's order is sorted by key, not by position in data (a
+  // worker appends LP by LP, then sorts), so the survivors are copied out in key order.
   void compact() {
     for (std::size_t s = 0; s < pending_.size(); ++s) {
       auto& p = pending_[s];
@@ -92,10 +94,13 @@ class CommitMerger {
       if (done == p.order.size()) {
         p.clear();
       } else if (done * 2 >= p.order.size()) {
-        const std::uint64_t cut = p.order[done];
-        p.data.erase(p.data.begin(), p.data.begin() + static_cast<std::ptrdiff_t>(cut));
-        p.order.erase(p.order.begin(), p.order.begin() + static_cast<std::ptrdiff_t>(done));
-        for (auto& o : p.order) o -= cut;
+        scratch_.clear();
+        for (std::size_t i = done; i < p.order.size(); ++i) {
+          const auto& h = p.header(i);
+          scratch_.order.push_back(scratch_.data.size());
+          append_record(scratch_.data, h, p.data.data() + p.order[i] + sizeof(RecordHeader));
+        }
+        std::swap(p, scratch_);
       } else {
         continue;
       }
@@ -105,6 +110,7 @@ class CommitMerger {
 
   std::vector<RecordBatch> pending_;
   std::vector<std::size_t> next_;
+  RecordBatch scratch_;
 };
 
 }  // namespace uavwarp::detail

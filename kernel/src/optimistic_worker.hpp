@@ -134,11 +134,31 @@ struct Shared {
   std::mutex fail_mu;  // taken once, on failure
   std::optional<std::string> failure;
 
+  // A failure outside any event (memory budget): stop now.
   void fail(std::string msg) {
     std::lock_guard lock(fail_mu);
     if (!failure) failure = std::move(msg);
     stop.store(true, std::memory_order_release);
   }
+
+  // A committed event's model error, found while committing GVT round `round`. The run reports
+  // the earliest such error, as the sequential run would: every worker finishes committing that
+  // round (finding any earlier error on its LPs) before it stops.
+  void fail_committed(const EventKey& key, const std::string& msg, std::uint64_t round) {
+    std::lock_guard lock(fail_mu);
+    if (!failure || !failure_key || key < *failure_key) {
+      failure = msg;
+      failure_key = key;
+    }
+    if (round < fail_round.load(std::memory_order_relaxed))
+      fail_round.store(round, std::memory_order_release);
+  }
+  bool failed() const {
+    return stop.load(std::memory_order_relaxed) ||
+           fail_round.load(std::memory_order_relaxed) != ~std::uint64_t{0};
+  }
+  std::optional<EventKey> failure_key;
+  std::atomic<std::uint64_t> fail_round{~std::uint64_t{0}};
 };
 
 class Worker final : public Engine {
@@ -305,6 +325,25 @@ class Worker final : public Engine {
     // Handling one deferred event may defer more (anti-messages of a rollback); index loop.
     for (std::size_t i = 0; i < deferred_.size(); ++i) receive(deferred_[i]);
     deferred_.clear();
+    if (lazy_cancelled_ > 1024 && lazy_cancelled_ * 4 > heap_.size()) purge_cancelled();
+  }
+
+  // Cancelled events wait in the heap until they surface; when they become a large share of it
+  // (long rollback storms), sweep them out so they neither hold memory nor count as pending.
+  void purge_cancelled() {
+    heap_.remove_if([&](Event* e) {
+      bool dead = (e->flags_ & Event::kCancelled) != 0;
+      if (!dead && cancelled_total_ && lp_of(e).cancelled.erase(e->uid_)) {
+        --cancelled_total_;
+        dead = true;
+      }
+      if (dead) {
+        pending_bytes_ -= static_cast<std::int64_t>(EventPool::block_bytes(e->size_class_));
+        pool_.release(e);
+      }
+      return dead;
+    });
+    lazy_cancelled_ = 0;
   }
 
   void receive(Event* e) {
@@ -334,12 +373,16 @@ class Worker final : public Engine {
         ++secondary_;
         rollback(lp, i);
         twin->flags_ |= Event::kCancelled;  // back in the heap now; dropped when it surfaces
+        ++lazy_cancelled_;
         pool_.release(anti);
         return;
       }
     }
     // The twin is pending (lazily removed when popped) or has not arrived yet.
-    if (lp.cancelled.insert(anti->uid_)) ++cancelled_total_;
+    if (lp.cancelled.insert(anti->uid_)) {
+      ++cancelled_total_;
+      ++lazy_cancelled_;
+    }
     pool_.release(anti);
   }
 
@@ -575,7 +618,8 @@ class Worker final : public Engine {
       throttled_ = sh_.throttled.load(std::memory_order_relaxed);
       fossil_collect(gvt_, done);
       adapt_lead(gvt_);
-      if (!(gvt_ < end_)) finished_ = true;
+      if (!(gvt_ < end_) || sh_.fail_round.load(std::memory_order_acquire) <= done)
+        finished_ = true;
     }
   }
 
@@ -667,7 +711,7 @@ class Worker final : public Engine {
     LpStats wsum;
     for (auto& lpp : lps_) {
       Lp& lp = *lpp;
-      commit(lp, g, h.records);
+      commit(lp, g, round, h.records);
       free_committed(lp);
       if (adaptive_chi_) adapt_chi(lp);
       if (!setup_.options.profile_path.empty()) {
@@ -705,14 +749,14 @@ class Worker final : public Engine {
     return h;
   }
 
-  void commit(Lp& lp, double g, RecordBatch& batch) {
+  void commit(Lp& lp, double g, std::uint64_t round, RecordBatch& batch) {
     Index i = lp.commit_idx;
     const Index end = lp.processed.end();
     while (i < end && lp.processed[i].ev->key_.time < g) {
       const Event& ev = *lp.processed[i].ev;
       if (lp.error && lp.error->first == ev.key_) {
-        sh_.fail(lp.error->second);
-        return;
+        sh_.fail_committed(ev.key_, lp.error->second, round);
+        return;  // nothing after a failed event commits
       }
       sh_.fp.commit(ev);
       ++i;
@@ -801,6 +845,7 @@ class Worker final : public Engine {
   std::uint64_t rolled_back_ = 0;
   unsigned hint_count_ = 0;
   std::size_t cancelled_total_ = 0;  // entries in this worker's LPs' cancel sets
+  std::size_t lazy_cancelled_ = 0;   // cancellations since the last purge
 
   Time end_ = 0;
   double window_ = 0;
@@ -929,8 +974,7 @@ class CommitThread {
     }
     double bound = final_bound;
     if (bound != kInf) bound = *std::min_element(latest_gvt_.begin(), latest_gvt_.end());
-    if (!sh_.stop.load(std::memory_order_relaxed) || bound == kInf)
-      merger_.deliver_below(bound, sink_);
+    if (!sh_.failed()) merger_.deliver_below(bound, sink_);  // a failed run writes no more
     profile_.write(rows_, bound == kInf
                               ? ~std::uint64_t{0}
                               : *std::min_element(latest_round_.begin(), latest_round_.end()));

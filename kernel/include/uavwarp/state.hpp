@@ -18,6 +18,7 @@ class StateWriter {
   StateWriter& operator=(const StateWriter&) = delete;
 
   void write(const void* p, std::size_t n) {
+    if (n == 0) return;  // p may be null (an empty container's data())
     auto& v = buf_.out;
     const std::size_t at = v.size();
     v.resize(at + n);
@@ -29,6 +30,7 @@ class StateWriter {
   struct Buf : std::streambuf {
     explicit Buf(std::vector<std::byte>& o) : out(o) {}
     std::streamsize xsputn(const char* s, std::streamsize n) override {
+      if (n <= 0) return 0;  // s may be null (an empty vector's data())
       const std::size_t at = out.size();
       out.resize(at + static_cast<std::size_t>(n));
       std::memcpy(out.data() + at, s, static_cast<std::size_t>(n));
@@ -55,6 +57,7 @@ class StateReader {
     is_.clear();
   }
   void read(void* p, std::size_t n) {
+    if (n == 0) return;
     std::memcpy(p, buf_.cur(), n);
     buf_.skip(n);
   }
