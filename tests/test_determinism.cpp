@@ -343,7 +343,7 @@ phold::Params throttle_params() {
   return p;
 }
 
-// The pending events alone need actors * 128 bytes (one 128-byte block each: 0.5 MB here), and
+// The pending events alone need actors * 96 bytes (one 96-byte block each: 0.375 MB here), and
 // annihilated events linger in the pending sets until they surface, so a budget only a little
 // above that makes a threaded run give up ("memory budget exhausted") depending on timing. With
 // real threads the test uses 4x the live pending memory (throttles at start-up, must finish); the
@@ -359,7 +359,7 @@ TEST(DeterminismKnobs, ThrottledRunFinishesWithSequentialFingerprint) {
   EXPECT_EQ(s.events_committed, ref.events_committed);
   EXPECT_EQ(s.gvt_violations, 0u);
   RecordProperty("throttle_rounds", std::to_string(s.throttle_rounds));
-  o.memory_mb = 1.0;
+  o.memory_mb = 0.75;
   for (unsigned ratio : {8u, 32u}) {
     const auto r = run_phold_skewed(p, o, {ratio, 4});
     ASSERT_TRUE(r.finished) << r.failure;

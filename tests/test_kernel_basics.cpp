@@ -268,9 +268,20 @@ TEST(EventPool, SizeClassesAlignmentAndAccounting) {
   EXPECT_EQ(EventPool::block_bytes(0), 64u);
   EXPECT_EQ(EventPool::class_of(64 - sizeof(Event)), 0);
   EXPECT_EQ(EventPool::class_of(65 - sizeof(Event)), 1);
-  EXPECT_EQ(EventPool::class_of(128 - sizeof(Event)), 1);
-  EXPECT_EQ(EventPool::class_of(129 - sizeof(Event)), 2);
-  EXPECT_EQ(EventPool::class_of(4096), 7);  // sizeof(Event) + 4096 -> 8192
+  EXPECT_EQ(EventPool::block_bytes(1), 96u);
+  EXPECT_EQ(EventPool::class_of(96 - sizeof(Event)), 1);
+  EXPECT_EQ(EventPool::class_of(97 - sizeof(Event)), 2);
+  EXPECT_EQ(EventPool::class_of(128 - sizeof(Event)), 2);
+  EXPECT_EQ(EventPool::class_of(129 - sizeof(Event)), 3);
+  EXPECT_EQ(EventPool::block_bytes(3), 192u);
+  EXPECT_EQ(EventPool::class_of(4096), 13);  // sizeof(Event) + 4096 -> 6144
+  EXPECT_EQ(EventPool::block_bytes(13), 6144u);
+  for (std::size_t p = 0; p < 100000; p += 37) {  // the smallest class that fits, 16-aligned
+    const int c = EventPool::class_of(p);
+    EXPECT_GE(EventPool::block_bytes(c), sizeof(Event) + p);
+    if (c > 0) EXPECT_LT(EventPool::block_bytes(c - 1), sizeof(Event) + p);
+    EXPECT_EQ(EventPool::block_bytes(c) % uavwarp::kPayloadAlign, 0u);
+  }
   EventPool pool;
   Event* small = pool.allocate(0);
   Event* big = pool.allocate(1000);
@@ -286,7 +297,7 @@ TEST(EventPool, SizeClassesAlignmentAndAccounting) {
   Event* b2 = pool.allocate(0);
   EXPECT_NE(b2, big);
   pool.release(big);
-  EXPECT_EQ(pool.allocate(1500), big);  // 1064 and 1564 bytes: both 2048-byte blocks
+  EXPECT_EQ(pool.allocate(1400), big);  // 1064 and 1464 bytes: both 1536-byte blocks
   // A fresh block is fully reset.
   EXPECT_EQ(big->flags_, 0);
   EXPECT_EQ(big->uid_, 0u);

@@ -1,4 +1,6 @@
-// Pooled event storage: size classes of power-of-two blocks carved from slabs, recycled LIFO so the
+// Pooled event storage: size classes 64, 96, 128, 192, 256, 384, ... bytes (steps of 1.5x and 4/3x,
+// so a small message wastes little: PHOLD's 72-byte event takes a 96-byte block) carved from slabs,
+// recycled LIFO so the
 // next allocation gets the most recently freed (cache-warm) block. One pool per worker thread, no
 // locks; a block freed by another worker simply joins that worker's lists. Memory is reused for
 // the whole run and returned only when the pool dies.
@@ -19,7 +21,7 @@ namespace uavwarp::detail {
 class EventPool {
  public:
   static constexpr std::size_t kMinBlock = 64;  // header only
-  static constexpr int kClasses = 20;           // up to 32 MiB per event
+  static constexpr int kClasses = 40;           // up to 32 MiB per event
 
   EventPool() = default;
   EventPool(const EventPool&) = delete;
@@ -27,10 +29,15 @@ class EventPool {
 
   static int class_of(std::size_t payload) noexcept {
     const std::size_t total = sizeof(Event) + payload;
-    const std::size_t block = std::bit_ceil(total < kMinBlock ? kMinBlock : total);
-    return std::countr_zero(block) - std::countr_zero(kMinBlock);
+    if (total <= kMinBlock) return 0;
+    // 2^(b-1) < total <= 2^b; the class below 2^b is 3 * 2^(b-2).
+    const int b = static_cast<int>(std::bit_width(total - 1));
+    const int even = 2 * (b - 6);
+    return (std::size_t{3} << (b - 2)) >= total ? even - 1 : even;
   }
-  static std::size_t block_bytes(int cls) noexcept { return kMinBlock << cls; }
+  static std::size_t block_bytes(int cls) noexcept {
+    return (cls % 2 == 0 ? kMinBlock : kMinBlock * 3 / 2) << (cls / 2);
+  }
 
   Event* allocate(std::size_t payload) {
     const int cls = class_of(payload);
