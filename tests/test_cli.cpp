@@ -202,7 +202,7 @@ TEST_F(CliTest, ValidateListsEffectiveValuesWithDefaults) {
   EXPECT_EQ(r.err, "");
   for (const char* line :
        {"model = \"phold\"\n", "end_time = 400.0\n", "actors = 16384\n", "remote = 0.25\n",
-        "work = 2\n", "checkpoint_interval = 1  # default\n", "gvt_interval = 4096  # default\n",
+        "work = 2\n", "checkpoint_interval = 1  # default\n", "gvt_interval = 1024  # default\n",
         "trace = false  # default\n", "[kernel]\n", "[phold]\n"})
     EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
   std::istringstream is(r.out);

@@ -312,13 +312,13 @@ TEST(ConfigTest, RunOptionsDefaults) {
   EXPECT_EQ(o.checkpoint_interval, 1u);
   EXPECT_EQ(o.window, 0.0);
   EXPECT_EQ(o.memory_mb, 0.0);
-  EXPECT_EQ(o.gvt_interval, 4096u);
+  EXPECT_EQ(o.gvt_interval, 1024u);
   const std::string l = c.listing();
   for (const char* line :
        {"end_time = 100.0  # default", "seed = 1  # default", "mode = \"sequential\"  # default",
         "threads = 1  # default", "lps = 0  # default", "partition = \"block\"  # default",
         "checkpoint_interval = 1  # default", "window = 0.0  # default",
-        "memory_mb = 0.0  # default", "gvt_interval = 4096  # default"})
+        "memory_mb = 0.0  # default", "gvt_interval = 1024  # default"})
     EXPECT_NE(l.find(line), std::string::npos) << line << "\n" << l;
   EXPECT_NE(l.find("[run]\nend_time"), std::string::npos) << l;
   EXPECT_NE(l.find("[kernel]\nmode"), std::string::npos) << l;

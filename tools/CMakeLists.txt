@@ -1,2 +1,2 @@
-add_executable(uavwarp uavwarp.cpp)
+add_executable(uavwarp uavwarp.cpp sweep.cpp)
 target_link_libraries(uavwarp PRIVATE uavwarp::model uavwarp::kernel)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One entry point for a fresh Debian 12 machine (run as root): installs what is missing, configures
 # and builds incrementally, then acts.
-#   tools/dev.sh main           the main job: the paper scenario (PHOLD until the UAV model lands)
+#   tools/dev.sh main           the main job: the paper scenario (configs/paper.toml)
 #   tools/dev.sh test           the whole test suite (release build)
 #   tools/dev.sh test-asan      the test suite under ASan + UBSan
 #   tools/dev.sh test-tsan      the test suite under ThreadSanitizer
@@ -46,7 +46,7 @@ case "${1:-}" in
     deps
     build release
     mkdir -p out
-    ./build/uavwarp run configs/phold.toml --out out/phold --stats-json out/phold/stats.json
+    ./build/uavwarp run configs/paper.toml --out out/paper --stats-json out/paper/stats.json
     ;;
   test) run_tests release ;;
   test-asan) run_tests asan ;;

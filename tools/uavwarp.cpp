@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "registry.hpp"
+#include "sweep.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/digest.hpp"
 #include "uavwarp/run.hpp"
@@ -31,6 +32,7 @@ using uavwarp::RunError;
 constexpr const char* kHelp =
     R"(usage: uavwarp run CONFIG [options]       run the simulation CONFIG describes
        uavwarp validate CONFIG [options]  check CONFIG, print every effective value
+       uavwarp sweep SWEEP.toml [...]     run a grid of scenarios (see 'uavwarp sweep --help')
        uavwarp --help
 
 options (each flag overrides the config key in parentheses):
@@ -258,6 +260,7 @@ int fail(int code, const char* message) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string_view(argv[1]) == "sweep") return sweep_main(argc - 1, argv + 1);
   try {
     return dispatch(argc, argv);
   } catch (const UsageError& e) {

@@ -852,7 +852,7 @@ class Worker final : public Engine {
   double lookahead_ = 0;
   double gvt_ = -kInf;
   std::int64_t memory_budget_ = 0;
-  unsigned gvt_interval_ = 4096;
+  unsigned gvt_interval_ = 1024;
   unsigned since_round_ = 0;
   unsigned complete_polls_ = 0;
 

@@ -30,8 +30,9 @@ struct RunOptions {
   // Keep each worker within an adaptive distance of the slowest one (AIMD on the rolled-back
   // share), so a worker that is descheduled or slower does not make the others run far ahead.
   bool adaptive_window = true;
-  double memory_mb = 0.0;        // throttle optimism at this budget; 0 = unlimited
-  unsigned gvt_interval = 4096;  // events a worker processes between GVT rounds
+  double memory_mb = 0.0;  // throttle optimism at this budget; 0 = unlimited
+  unsigned gvt_interval =
+      1024;  // events a worker processes between GVT rounds (measured best on PHOLD)
   // Reporting.
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none

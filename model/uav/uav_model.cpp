@@ -1,0 +1,238 @@
+#include "uav/uav_model.hpp"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+
+#include "uav/abs.hpp"
+#include "uav/broker.hpp"
+#include "uav/gcs.hpp"
+#include "uav/obstacle.hpp"
+#include "uav/partition.hpp"
+#include "uav/sensor.hpp"
+#include "uav/target.hpp"
+#include "uav/uav.hpp"
+
+namespace uavwarp::uav {
+namespace {
+
+std::FILE* create(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) throw std::runtime_error(path + ": cannot create: " + std::strerror(errno));
+  return f;
+}
+
+void add(SendCounters& total, const SendCounters& c) {
+  for (std::size_t i = 0; i < c.physical.size(); ++i) {
+    total.physical[i] += c.physical[i];
+    total.logical[i] += c.logical[i];
+  }
+  for (std::size_t i = 0; i < c.radio.size(); ++i) total.radio[i] += c.radio[i];
+}
+
+}  // namespace
+
+UavModel::UavModel(const Params& p, const RunOptions& options, std::string listing,
+                   const std::string& origin)
+    : sc_(make_scenario(p, options.seed, origin)), options_(options), listing_(std::move(listing)) {
+  const Layout& l = sc_.layout;
+  owned_.reserve(l.actors());
+  for (std::uint32_t i = 0; i < l.uavs; ++i) {
+    auto a = std::make_unique<UavActor>(sc_, i);
+    uavs_.push_back(a.get());
+    owned_.push_back(std::move(a));
+  }
+  for (std::uint32_t j = 0; j < l.targets; ++j)
+    owned_.push_back(std::make_unique<TargetActor>(sc_, j));
+  for (std::uint32_t k = 0; k < l.obstacles(); ++k)
+    owned_.push_back(std::make_unique<ObstacleActor>(sc_, k));
+  owned_.push_back(std::make_unique<GcsActor>(sc_));
+  owned_.push_back(std::make_unique<AbsActor>(sc_));
+  for (std::uint32_t c = 0; c < l.sensor_cells; ++c)
+    owned_.push_back(std::make_unique<SensorCellActor>(sc_, c));
+  for (std::uint32_t c = 0; c < l.broker_cells; ++c)
+    owned_.push_back(std::make_unique<BrokerCellActor>(sc_, c));
+  for (auto& a : owned_) ptrs_.push_back(a.get());
+  collector_ = std::make_unique<Collector>(sc_);
+  metrics_.strategy = to_string(p.uav.strategy);
+  metrics_.count_uavs = p.targets.count_uavs;
+  if (p.mnt > 0) {
+    metrics_.mnt = p.mnt;
+    mnt_known_ = true;
+  }
+}
+
+UavModel::~UavModel() = default;
+
+std::string UavModel::message_name(MsgType type) const {
+  const std::string_view n = message_kind_name(type);
+  return n.empty() ? Model::message_name(type) : std::string(n);
+}
+
+std::vector<LpId> UavModel::partition(LpId lps) const {
+  return spatial_partition(sc_, lps);
+}
+
+void UavModel::open_outputs(const std::string& out_dir) {
+  out_dir_ = out_dir;
+  collector_->open(out_dir);
+}
+
+double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
+  Params twin = p;
+  twin.targets.count = 0;
+  twin.targets.positions.clear();
+  twin.output.trajectory = false;
+  twin.mnt = 0;
+  RunOptions o = options;
+  o.mode = Mode::sequential;
+  o.threads = 1;
+  o.lps = 1;
+  o.progress = false;
+  o.profile_path.clear();
+  o.message_log_path.clear();
+  UavModel model(twin, o);
+  run(model, o);
+  return model.metrics().nt_mean;
+}
+
+void UavModel::prepare(const RunOptions& options) {
+  if (mnt_known_ || sc_.layout.targets == 0) return;
+  metrics_.mnt = measure_mnt(sc_.p, options);
+  metrics_.mnt_measured = true;
+  mnt_known_ = true;
+}
+
+void UavModel::on_commit(const OutputRecord& record) {
+  collector_->on_record(record);
+}
+
+void UavModel::compute_metrics() {
+  Metrics& m = metrics_;
+  const Layout& l = sc_.layout;
+  m.uavs = l.uavs;
+  m.targets = l.targets;
+  double nt_sum = 0;
+  m.uavs_landed = 0;
+  m.services = 0;
+  for (const UavResult& u : collector_->uavs()) {
+    const double start = u.t_request >= 0 ? u.t_request : 0.0;
+    const double end = u.t_landed >= 0 ? u.t_landed : options_.end_time;
+    nt_sum += end - start;
+    m.uavs_landed += u.t_landed >= 0;
+    m.mission_end = std::max(m.mission_end, u.t_landed);
+    m.services += u.served;
+  }
+  m.nt_mean = l.uavs ? nt_sum / l.uavs : 0.0;
+  if (!mnt_known_) {
+    // The target-free twin: measured here when no one called prepare() (or this is the twin).
+    m.mnt = l.targets == 0 ? m.nt_mean : measure_mnt(sc_.p, options_);
+    m.mnt_measured = true;
+    mnt_known_ = true;
+  }
+  m.asc = m.nt_mean - m.mnt;
+  m.targets_found = m.targets_emptied = 0;
+  for (const TargetResult& t : collector_->targets()) {
+    m.targets_found += t.found >= 0;
+    m.targets_emptied += t.emptied >= 0;
+  }
+  m.utility_total = collector_->utility_total();
+  m.collisions = collector_->collisions();
+  m.collision_slices = collector_->collision_slices();
+  m.trajectory_frames = collector_->trajectory_frames();
+
+  SendCounters total;
+  m.contacts_dropped = m.knowledge_evicted = 0;
+  for (std::uint32_t i = 0; i < l.uavs; ++i) {
+    const UavState& s = uavs_[i]->state;
+    add(total, s.sent);
+    m.contacts_dropped += s.contacts_dropped;
+    m.knowledge_evicted += s.known.evicted;
+  }
+  for (std::uint32_t j = 0; j < l.targets; ++j)
+    add(total, static_cast<TargetActor&>(*owned_[l.target(j)]).state.sent);
+  for (std::uint32_t k = 0; k < l.obstacles(); ++k)
+    add(total, static_cast<ObstacleActor&>(*owned_[l.obstacle(k)]).state.sent);
+  add(total, static_cast<GcsActor&>(*owned_[l.gcs()]).state.sent);
+  add(total, static_cast<AbsActor&>(*owned_[l.abs()]).state.sent);
+  for (std::uint32_t c = 0; c < l.sensor_cells; ++c)
+    add(total, static_cast<SensorCellActor&>(*owned_[l.sensor(c)]).state.sent);
+  for (std::uint32_t c = 0; c < l.broker_cells; ++c)
+    add(total, static_cast<BrokerCellActor&>(*owned_[l.broker(c)]).state.sent);
+  m.messages_by_type.clear();
+  m.kernel_messages_by_type.clear();
+  m.radio_messages_by_kind.clear();
+  for (MsgType t = 1; t < kMsgKinds; ++t) {
+    // Cell clocks and registration copies depend on the split: kernel counts only.
+    const bool split_dependent = t == kFlushMsg || t == kMissionCompleteMsg;
+    if (!split_dependent) m.messages_by_type.emplace_back(message_kind_name(t), total.logical[t]);
+    m.kernel_messages_by_type.emplace_back(message_kind_name(t), total.physical[t]);
+  }
+  for (std::size_t k = 1; k < total.radio.size(); ++k)
+    m.radio_messages_by_kind.emplace_back(radio_kind_name(static_cast<RadioKind>(k)),
+                                          total.radio[k]);
+
+  Digest d(collector_->digest());
+  d.add(m.mnt).add(m.asc).add(std::uint64_t{m.uavs_landed});
+  for (const auto& [name, n] : m.messages_by_type) d.add(n);
+  for (const auto& [name, n] : m.radio_messages_by_kind) d.add(n);
+  m.result_fingerprint = d.value();
+}
+
+void UavModel::write_tables() const {
+  if (out_dir_.empty()) return;
+  const Layout& l = sc_.layout;
+  std::FILE* f = create(out_dir_ + "/uavs.csv");
+  std::fputs("uav,base,takeoff_request,takeoff,landing_request,landed,nt_seconds,services\n", f);
+  for (std::uint32_t i = 0; i < l.uavs; ++i) {
+    const UavResult& u = collector_->uavs()[i];
+    const double start = u.t_request >= 0 ? u.t_request : 0.0;
+    const double end = u.t_landed >= 0 ? u.t_landed : options_.end_time;
+    std::fprintf(f, "%u,%u,%.10g,%.10g,%.10g,%.10g,%.10g,%u\n", i, sc_.uav_base[i], u.t_request,
+                 u.t_takeoff, u.t_land_request, u.t_landed, end - start, u.served);
+  }
+  std::fclose(f);
+  f = create(out_dir_ + "/targets.csv");
+  std::fputs(
+      "target,mobile,x0,y0,initial_value,found_time,found_by,emptied_time,value_left,"
+      "served_by\n",
+      f);
+  for (std::uint32_t j = 0; j < l.targets; ++j) {
+    const TargetResult& t = collector_->targets()[j];
+    const TargetSpec& s = sc_.targets[j];
+    std::string served;
+    for (std::uint32_t u : t.servers) {
+      if (!served.empty()) served += ';';
+      served += std::to_string(u);
+    }
+    std::fprintf(f, "%u,%d,%.3f,%.3f,%.10g,%.10g,%lld,%.10g,%.10g,%s\n", j, s.mobile ? 1 : 0,
+                 s.pos.x, s.pos.y, sc_.p.targets.value, t.found, static_cast<long long>(t.finder),
+                 t.emptied, t.value, served.c_str());
+  }
+  std::fclose(f);
+  f = create(out_dir_ + "/metrics.json");
+  std::fputs((metrics_json(metrics_, "") + "\n").c_str(), f);
+  std::fclose(f);
+}
+
+void UavModel::write_summary(const RunStats* stats) const {
+  if (out_dir_.empty()) return;
+  std::FILE* f = create(out_dir_ + "/summary.json");
+  std::fputs(summary_json(metrics_, options_.seed, listing_, stats).c_str(), f);
+  std::fclose(f);
+}
+
+std::uint64_t UavModel::finish() {
+  collector_->finish();
+  compute_metrics();
+  write_tables();
+  write_summary(nullptr);  // completed by after_run() with the kernel statistics
+  return metrics_.result_fingerprint;
+}
+
+void UavModel::after_run(const RunStats& stats) {
+  write_summary(&stats);
+}
+
+}  // namespace uavwarp::uav

@@ -1,0 +1,131 @@
+// configs/small.toml, for each strategy: the same fingerprint, ASC and output files in
+// sequential, lock-step and optimistic modes, for T in {1, 2} and K in {1, 3, 16}, and the same
+// output files (and ASC) for sensor/broker splits 1x1 and 3x3. The kernel fingerprint covers
+// every committed event of every actor, so it is compared between runs of the same split (a
+// split has other cell actors); the output files and metrics are compared across splits too.
+// The optimistic runs with two workers must really roll back, or this would prove little: they
+// run with a 5 s optimism window, which rolls back thousands of times in this scenario on two
+// cores (unbounded optimism rolls back even more, but runs about ten times slower here).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "test_uav_support.hpp"
+
+namespace {
+
+using namespace uavtest;
+
+const std::vector<std::string> kCompared = {"metrics.json", "utility.csv",    "targets.csv",
+                                            "uavs.csv",     "collisions.csv", "trajectory.bin"};
+
+struct Exec {
+  const char* mode;
+  unsigned threads, lps;
+  bool split_too;  // also run with the 3x3 split (the split matrix is kept small)
+};
+const std::vector<Exec> kExecs = {
+    {"sequential", 1, 1, true},  {"lockstep", 1, 1, false},  {"lockstep", 1, 3, false},
+    {"lockstep", 2, 3, false},   {"lockstep", 2, 16, true},  {"optimistic", 1, 3, false},
+    {"optimistic", 2, 1, false}, {"optimistic", 2, 3, true}, {"optimistic", 2, 16, true}};
+
+// metrics.json less the line saying where MNT came from (the twin, or metrics.mnt).
+std::string comparable(const std::string& name, const std::string& text) {
+  if (name != "metrics.json") return text;
+  const auto at = text.find("\"mnt_source\"");
+  return at == std::string::npos ? text : text.substr(0, at) + text.substr(text.find('\n', at) + 1);
+}
+
+class UavDeterminism : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
+  const std::string strategy = GetParam();
+  // The reference measures MNT with the target-free twin; the others reuse it.
+  const RunOutput ref = run_config(small_config({"uav.strategy=" + strategy}));
+  ASSERT_TRUE(ref.metrics.mnt_measured);
+  ASSERT_GT(ref.metrics.mnt, 0.0);
+  char mnt[64];
+  std::snprintf(mnt, sizeof mnt, "metrics.mnt=%.17g", ref.metrics.mnt);
+  std::uint64_t rollbacks = 0;
+  for (const char* cells : {"[1,1]", "[3,3]"}) {
+    std::uint64_t split_fp = 0;
+    for (const Exec& e : kExecs) {
+      if (std::string(cells) != "[1,1]" && !e.split_too) continue;
+      const std::string what = strategy + " cells " + cells + " " + e.mode +
+                               " T=" + std::to_string(e.threads) + " K=" + std::to_string(e.lps);
+      const RunOutput r = run_config(
+          small_config({"uav.strategy=" + strategy, std::string("sensor.cells=") + cells,
+                        std::string("broker.cells=") + cells, std::string("kernel.mode=") + e.mode,
+                        "kernel.threads=" + std::to_string(e.threads),
+                        "kernel.lps=" + std::to_string(e.lps), "kernel.window=5", mnt}));
+      if (split_fp == 0) split_fp = r.stats.fingerprint;
+      EXPECT_EQ(r.stats.fingerprint, split_fp) << what;
+      EXPECT_EQ(r.stats.gvt_violations, 0u) << what;
+      EXPECT_EQ(r.metrics.asc, ref.metrics.asc) << what;
+      EXPECT_EQ(r.metrics.result_fingerprint, ref.metrics.result_fingerprint) << what;
+      for (const auto& f : kCompared) {
+        ASSERT_TRUE(r.files.count(f)) << what << ": no " << f;
+        EXPECT_TRUE(comparable(f, r.files.at(f)) == comparable(f, ref.files.at(f)))
+            << what << ": " << f << " differs";
+      }
+      if (std::string(e.mode) == "optimistic" && e.threads > 1) rollbacks += r.stats.rollbacks;
+    }
+  }
+  EXPECT_GT(rollbacks, 0u) << "no optimistic run with two workers rolled back";
+  // The scenario is not trivial: every component did its part.
+  EXPECT_EQ(ref.metrics.uavs_landed, ref.metrics.uavs);
+  EXPECT_GT(ref.metrics.targets_emptied, 0u);
+  EXPECT_GT(ref.metrics.asc, 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Strategies, UavDeterminism,
+                         ::testing::Values("self-interested", "sharing", "team"),
+                         [](const auto& info) {
+                           std::string n = info.param;
+                           for (char& c : n)
+                             if (c == '-') c = '_';
+                           return n;
+                         });
+
+TEST(UavDeterminismLog, CommittedMessageLogIsTheSameInEveryMode) {
+  std::string logs[2];
+  int i = 0;
+  for (const char* mode : {"sequential", "optimistic"}) {
+    const std::string path =
+        (fs::temp_directory_path() / ("uav-msglog-" + std::string(mode))).string();
+    Config c = small_config({"uav.strategy=team", "metrics.mnt=1", "output.trajectory=false",
+                             std::string("kernel.mode=") + mode, "kernel.threads=2",
+                             "kernel.lps=16", "kernel.window=5"});
+    RunOptions o = read_run_options(c);
+    o.message_log_path = path;
+    auto model = models::make_model(c, o);
+    run(*model, o);
+    logs[i++] = read_text(path);
+    fs::remove(path);
+  }
+  EXPECT_GT(logs[0].size(), 1000u);
+  EXPECT_TRUE(logs[0] == logs[1]);
+}
+
+// Every strategy sends its own protocol's messages in the small scenario.
+TEST(UavDeterminismLog, SmallScenarioExercisesEveryProtocolMessage) {
+  auto radio = [](const Metrics& m, const std::string& kind) {
+    for (const auto& [k, n] : m.radio_messages_by_kind)
+      if (k == kind) return n;
+    return std::uint64_t{0};
+  };
+  const Metrics sharing =
+      run_config(small_config({"uav.strategy=sharing", "metrics.mnt=1"}), false).metrics;
+  for (const char* k : {"found", "resolve"}) EXPECT_GT(radio(sharing, k), 0u) << k;
+  const Metrics team =
+      run_config(small_config({"uav.strategy=team", "metrics.mnt=1"}), false).metrics;
+  for (const char* k : {"cfp", "bid", "award", "reject", "report", "secede"})
+    EXPECT_GT(radio(team, k), 0u) << k;
+  const Metrics self =
+      run_config(small_config({"uav.strategy=self-interested", "metrics.mnt=1"}), false).metrics;
+  for (const auto& [k, n] : self.radio_messages_by_kind) EXPECT_EQ(n, 0u) << k;
+}
+
+}  // namespace

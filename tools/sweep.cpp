@@ -1,0 +1,498 @@
+// The sweep driver. A sweep file:
+//
+//   [sweep]
+//   config = "paper.toml"  # the base scenario, relative to the sweep file
+//   seeds = 10             # seeds 1..10, or a list such as [3, 7]
+//   jobs = 0               # runs at a time; 0 = one per hardware thread
+//   out = "out/figure6"    # output directory (relative to the working directory)
+//   [grid]                 # every combination of these values (keys in alphabetical order)
+//   "uav.count" = [10, 20, 30]
+//   "uav.strategy" = ["self-interested", "sharing", "team"]
+//   [set]                  # the same overrides for every run
+//   "targets.count_uavs" = false
+//
+// First the target-free twins run (one per combination of the grid keys that are not about
+// targets or strategy, and seed): each gives the MNT of its scenario, and mnt.csv its mean per
+// point. Then every grid point and seed runs with metrics.mnt set to its own twin's MNT.
+// Every run is sequential (the parallelism is across runs). Output: runs.csv (one row per run,
+// twins included), aggregate.csv (per grid point: n, mean and 95% CI of each metric), mnt.csv.
+#include "sweep.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <toml.hpp>
+#include <vector>
+
+#include "registry.hpp"
+#include "uav/uav_model.hpp"
+#include "uavwarp/config.hpp"
+#include "uavwarp/run.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using uavwarp::Config;
+using uavwarp::ConfigError;
+using TomlValue = toml::basic_value<toml::discard_comments, std::map, std::vector>;
+
+constexpr const char* kUsage =
+    "usage: uavwarp sweep SWEEP.toml [--jobs N] [--out DIR] [--quiet]\n"
+    "  runs the grid of UAV scenarios SWEEP.toml describes (see tools/sweep.cpp)\n";
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// A TOML value as the text `Config::set` parses back.
+std::string render(const TomlValue& v) {
+  switch (v.type()) {
+    case toml::value_t::boolean:
+      return v.as_boolean() ? "true" : "false";
+    case toml::value_t::integer:
+      return std::to_string(v.as_integer());
+    case toml::value_t::floating: {
+      char b[40];
+      std::snprintf(b, sizeof b, "%.17g", v.as_floating());
+      std::string s = b;
+      if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+      return s;
+    }
+    case toml::value_t::string: {
+      std::string s = "\"";
+      for (char c : v.as_string().str) {
+        if (c == '"' || c == '\\') s += '\\';
+        s += c;
+      }
+      return s + "\"";
+    }
+    case toml::value_t::array: {
+      std::string s = "[";
+      for (const auto& x : v.as_array()) {
+        if (s.size() > 1) s += ", ";
+        s += render(x);
+      }
+      return s + "]";
+    }
+    default:
+      throw ConfigError("unsupported value in a sweep grid: " + toml::format(v));
+  }
+}
+
+// A value as a CSV cell: strings without their quotes.
+std::string cell(const std::string& rendered) {
+  if (rendered.size() >= 2 && rendered.front() == '"')
+    return rendered.substr(1, rendered.size() - 2);
+  if (rendered.find(',') != std::string::npos) return "\"" + rendered + "\"";
+  return rendered;
+}
+
+struct Sweep {
+  fs::path file, base_config, out;
+  std::vector<std::uint64_t> seeds;
+  unsigned jobs = 0;
+  std::vector<std::pair<std::string, std::vector<std::string>>> grid;  // key -> rendered values
+  std::vector<std::pair<std::string, std::string>> fixed;              // [set]
+};
+
+Sweep read_sweep(const std::string& path) {
+  Sweep s;
+  s.file = path;
+  TomlValue root;
+  try {
+    root = toml::parse<toml::discard_comments, std::map, std::vector>(path);
+  } catch (const std::exception& e) {
+    throw ConfigError(path + ": " + e.what());
+  }
+  auto fail = [&](const std::string& why) -> void { throw ConfigError(path + ": " + why); };
+  if (!root.contains("sweep") || !root.at("sweep").is_table()) fail("missing [sweep] section");
+  for (const auto& [k, v] : root.as_table())
+    if (k != "sweep" && k != "grid" && k != "set") fail("unknown section [" + k + "]");
+  const auto& sw = root.at("sweep");
+  for (const auto& [k, v] : sw.as_table())
+    if (k != "config" && k != "seeds" && k != "jobs" && k != "out")
+      fail("unknown key 'sweep." + k + "'");
+  if (!sw.contains("config") || !sw.at("config").is_string())
+    fail("key 'sweep.config': expected a path");
+  s.base_config = fs::path(path).parent_path() / sw.at("config").as_string().str;
+  if (sw.contains("seeds")) {
+    const auto& v = sw.at("seeds");
+    if (v.is_integer() && v.as_integer() >= 1) {
+      for (std::int64_t i = 1; i <= v.as_integer(); ++i)
+        s.seeds.push_back(static_cast<std::uint64_t>(i));
+    } else if (v.is_array()) {
+      for (const auto& x : v.as_array()) {
+        if (!x.is_integer() || x.as_integer() < 0) fail("key 'sweep.seeds': expected seeds >= 0");
+        s.seeds.push_back(static_cast<std::uint64_t>(x.as_integer()));
+      }
+    } else {
+      fail("key 'sweep.seeds': expected a count >= 1 or a list of seeds");
+    }
+  } else {
+    s.seeds = {1};
+  }
+  if (sw.contains("jobs")) {
+    if (!sw.at("jobs").is_integer() || sw.at("jobs").as_integer() < 0)
+      fail("key 'sweep.jobs': expected an integer >= 0");
+    s.jobs = static_cast<unsigned>(sw.at("jobs").as_integer());
+  }
+  s.out = sw.contains("out") && sw.at("out").is_string()
+              ? fs::path(sw.at("out").as_string().str)
+              : fs::path("sweep-" + fs::path(path).stem().string());
+  if (root.contains("grid")) {
+    for (const auto& [k, v] : root.at("grid").as_table()) {
+      if (!v.is_array() || v.as_array().empty())
+        fail("key 'grid." + k + "': expected a non-empty list");
+      std::vector<std::string> vals;
+      for (const auto& x : v.as_array()) vals.push_back(render(x));
+      s.grid.emplace_back(k, std::move(vals));
+    }
+  }
+  if (root.contains("set"))
+    for (const auto& [k, v] : root.at("set").as_table()) s.fixed.emplace_back(k, render(v));
+  return s;
+}
+
+// One run: the overrides on top of the base config.
+struct Job {
+  bool twin = false;
+  std::size_t point = 0;  // index into the grid points (runs) or twin keys (twins)
+  std::uint64_t seed = 1;
+  std::vector<std::pair<std::string, std::string>> overrides;
+  // results
+  bool ok = false;
+  std::string error;
+  uavwarp::uav::Metrics m;
+  double wall = 0;
+  std::uint64_t events = 0;
+};
+
+// Keys that do not change the target-free twin.
+bool twin_independent(const std::string& key) {
+  return key.rfind("targets.", 0) == 0 || key == "uav.strategy" || key.rfind("team.", 0) == 0 ||
+         key.rfind("output.", 0) == 0 || key == "metrics.mnt";
+}
+
+void run_job(const Sweep& s, Job& j) {
+  try {
+    Config c = Config::load(s.base_config.string());
+    for (const auto& [k, v] : s.fixed) c.set(k + "=" + v, "sweep [set]");
+    for (const auto& [k, v] : j.overrides) c.set(k + "=" + v, "sweep");
+    c.set("run.seed=" + std::to_string(j.seed), "sweep");
+    c.set("kernel.mode=\"sequential\"", "sweep");
+    c.set("output.trajectory=false", "sweep");
+    uavwarp::RunOptions o = uavwarp::read_run_options(c);
+    auto model = uavwarp::models::make_model(c, o);
+    c.check_unknown();
+    auto* uav = dynamic_cast<uavwarp::uav::UavModel*>(model.get());
+    if (uav == nullptr)
+      throw ConfigError(s.base_config.string() + ": a sweep needs model = \"uav\"");
+    uav->open_outputs("");
+    uav->prepare(o);
+    const uavwarp::RunStats st = uavwarp::run(*uav, o);
+    j.m = uav->metrics();
+    j.wall = st.wall_seconds;
+    j.events = st.events_committed;
+    j.ok = true;
+  } catch (const std::exception& e) {
+    j.error = e.what();
+  }
+}
+
+class ProgressBar {
+ public:
+  ProgressBar(std::size_t total, bool on)
+      : total_(total), on_(on), t0_(std::chrono::steady_clock::now()) {}
+  void update(std::size_t done, const char* phase) {
+    if (!on_) return;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    const double eta = done > 0 ? el / done * (total_ - done) : 0.0;
+    constexpr int kWidth = 30;
+    const int fill = total_ ? static_cast<int>(kWidth * done / total_) : kWidth;
+    std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu runs (%s)  %.0fs elapsed, ~%.0fs left   ", fill,
+                 "##############################", kWidth - fill, "", done, total_, phase, el, eta);
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (on_) std::fputc('\n', stderr);
+  }
+
+ private:
+  std::size_t total_;
+  bool on_;
+  std::chrono::steady_clock::time_point t0_;
+};
+
+void run_all(const Sweep& s, std::vector<Job>& jobs, unsigned workers, ProgressBar& bar,
+             std::size_t& done, const char* phase) {
+  std::atomic<std::size_t> next{0};
+  std::mutex mu;
+  auto work = [&] {
+    for (std::size_t i; (i = next.fetch_add(1)) < jobs.size();) {
+      run_job(s, jobs[i]);
+      std::lock_guard lock(mu);
+      bar.update(++done, phase);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned w = 0; w < std::max(1u, workers); ++w) pool.emplace_back(work);
+  for (auto& t : pool) t.join();
+}
+
+struct Stat {
+  std::size_t n = 0;
+  double mean = 0, ci95 = 0;
+};
+
+// Student's t for a two-sided 95% interval.
+double t95(std::size_t df) {
+  static constexpr double kT[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306,
+                                  2.262,  2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120,
+                                  2.110,  2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+                                  2.060,  2.056, 2.052, 2.048, 2.045, 2.042};
+  if (df == 0) return 0;
+  if (df <= 30) return kT[df - 1];
+  return 1.96 + 2.4 / df;  // close to the table beyond 30
+}
+
+Stat stat(const std::vector<double>& x) {
+  Stat s;
+  s.n = x.size();
+  if (x.empty()) return s;
+  for (double v : x) s.mean += v / x.size();
+  if (x.size() > 1) {
+    double ss = 0;
+    for (double v : x) ss += (v - s.mean) * (v - s.mean);
+    s.ci95 = t95(x.size() - 1) * std::sqrt(ss / (x.size() - 1)) /
+             std::sqrt(static_cast<double>(x.size()));
+  }
+  return s;
+}
+
+std::FILE* create(const fs::path& p) {
+  std::FILE* f = std::fopen(p.string().c_str(), "w");
+  if (f == nullptr) throw std::runtime_error(p.string() + ": cannot create");
+  return f;
+}
+
+struct MetricColumn {
+  const char* name;
+  double (*get)(const uavwarp::uav::Metrics&);
+};
+const std::vector<MetricColumn> kMetrics = {
+    {"asc_seconds", [](const auto& m) { return m.asc; }},
+    {"mnt_seconds", [](const auto& m) { return m.mnt; }},
+    {"nt_mean_seconds", [](const auto& m) { return m.nt_mean; }},
+    {"mission_end_seconds", [](const auto& m) { return m.mission_end; }},
+    {"targets_found", [](const auto& m) { return static_cast<double>(m.targets_found); }},
+    {"targets_emptied", [](const auto& m) { return static_cast<double>(m.targets_emptied); }},
+    {"utility_total", [](const auto& m) { return m.utility_total; }},
+    {"services", [](const auto& m) { return static_cast<double>(m.services); }},
+    {"collisions", [](const auto& m) { return static_cast<double>(m.collisions); }},
+    {"uavs_landed", [](const auto& m) { return static_cast<double>(m.uavs_landed); }},
+};
+
+struct Args {
+  std::string file;
+  int jobs = -1;
+  std::string out;
+  bool quiet = false;
+};
+
+Args parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string s = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw UsageError("option '" + s + "' needs a value");
+      return argv[++i];
+    };
+    if (s == "--help" || s == "-h") throw UsageError("");
+    if (s == "--quiet")
+      a.quiet = true;
+    else if (s == "--jobs")
+      a.jobs = std::stoi(value());
+    else if (s == "--out")
+      a.out = value();
+    else if (!s.empty() && s[0] == '-')
+      throw UsageError("unknown option '" + s + "'");
+    else if (a.file.empty())
+      a.file = s;
+    else
+      throw UsageError("unexpected argument '" + s + "'");
+  }
+  if (a.file.empty()) throw UsageError("missing SWEEP.toml");
+  return a;
+}
+
+int sweep(const Args& a) {
+  Sweep s = read_sweep(a.file);
+  if (a.jobs >= 0) s.jobs = static_cast<unsigned>(a.jobs);
+  if (!a.out.empty()) s.out = a.out;
+  const unsigned workers = s.jobs ? s.jobs : std::max(1u, std::thread::hardware_concurrency());
+
+  // The grid points, and for each its twin key (the point without target/strategy keys).
+  std::vector<std::vector<std::pair<std::string, std::string>>> points(1);
+  for (const auto& [key, vals] : s.grid) {
+    std::vector<std::vector<std::pair<std::string, std::string>>> next;
+    for (const auto& p : points)
+      for (const auto& v : vals) {
+        auto q = p;
+        q.emplace_back(key, v);
+        next.push_back(std::move(q));
+      }
+    points = std::move(next);
+  }
+  std::vector<std::vector<std::pair<std::string, std::string>>> twin_keys;
+  std::vector<std::size_t> twin_of(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::vector<std::pair<std::string, std::string>> k;
+    for (const auto& kv : points[i])
+      if (!twin_independent(kv.first)) k.push_back(kv);
+    auto it = std::find(twin_keys.begin(), twin_keys.end(), k);
+    twin_of[i] = static_cast<std::size_t>(it - twin_keys.begin());
+    if (it == twin_keys.end()) twin_keys.push_back(k);
+  }
+  // Check the configuration once before spending hours.
+  {
+    Job probe;
+    probe.overrides = points[0];
+    probe.overrides.emplace_back("run.end_time", "1.0");
+    run_job(s, probe);
+    if (!probe.ok) throw ConfigError(probe.error);
+  }
+  std::error_code ec;
+  fs::create_directories(s.out, ec);
+  if (ec) throw std::runtime_error(s.out.string() + ": cannot create directory: " + ec.message());
+
+  std::vector<Job> twins, runs;
+  for (std::size_t k = 0; k < twin_keys.size(); ++k)
+    for (std::uint64_t seed : s.seeds) {
+      Job j;
+      j.twin = true;
+      j.point = k;
+      j.seed = seed;
+      j.overrides = twin_keys[k];
+      j.overrides.emplace_back("targets.count", "0");
+      twins.push_back(std::move(j));
+    }
+  ProgressBar bar(twins.size() + points.size() * s.seeds.size(), !a.quiet);
+  std::size_t done = 0;
+  run_all(s, twins, workers, bar, done, "target-free twins");
+  std::map<std::pair<std::size_t, std::uint64_t>, double> mnt;
+  for (const Job& j : twins)
+    if (j.ok) mnt[{j.point, j.seed}] = j.m.nt_mean;
+  for (std::size_t p = 0; p < points.size(); ++p)
+    for (std::uint64_t seed : s.seeds) {
+      Job j;
+      j.point = p;
+      j.seed = seed;
+      j.overrides = points[p];
+      const auto it = mnt.find({twin_of[p], seed});
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.17g", it != mnt.end() ? it->second : 0.0);
+      j.overrides.emplace_back("metrics.mnt", buf);
+      if (it == mnt.end()) j.error = "its target-free twin failed";
+      runs.push_back(std::move(j));
+    }
+  run_all(s, runs, workers, bar, done, "scenarios");
+  bar.finish();
+
+  // runs.csv
+  std::FILE* f = create(s.out / "runs.csv");
+  std::fputs("kind", f);
+  for (const auto& [key, vals] : s.grid) std::fprintf(f, ",%s", key.c_str());
+  std::fputs(",seed", f);
+  for (const auto& c : kMetrics) std::fprintf(f, ",%s", c.name);
+  std::fputs(",events,wall_seconds,error\n", f);
+  int failed = 0;
+  auto row = [&](const Job& j) {
+    std::fputs(j.twin ? "twin" : "run", f);
+    for (const auto& [key, vals] : s.grid) {
+      std::string v;
+      for (const auto& kv : j.overrides)
+        if (kv.first == key) v = cell(kv.second);
+      std::fprintf(f, ",%s", v.c_str());
+    }
+    std::fprintf(f, ",%llu", static_cast<unsigned long long>(j.seed));
+    for (const auto& c : kMetrics)
+      if (j.ok)
+        std::fprintf(f, ",%.10g", c.get(j.m));
+      else
+        std::fputs(",", f);
+    std::fprintf(f, ",%llu,%.3f,%s\n", static_cast<unsigned long long>(j.events), j.wall,
+                 j.ok ? "" : cell("\"" + j.error + "\"").c_str());
+    failed += !j.ok;
+  };
+  for (const Job& j : twins) row(j);
+  for (const Job& j : runs) row(j);
+  std::fclose(f);
+
+  // aggregate.csv: per grid point, every metric's mean and 95% CI over the seeds.
+  f = create(s.out / "aggregate.csv");
+  for (const auto& [key, vals] : s.grid) std::fprintf(f, "%s,", key.c_str());
+  std::fputs("n", f);
+  for (const auto& c : kMetrics) std::fprintf(f, ",%s_mean,%s_ci95", c.name, c.name);
+  std::fputc('\n', f);
+  for (std::size_t p = 0; p < points.size(); ++p) {
+    for (const auto& kv : points[p]) std::fprintf(f, "%s,", cell(kv.second).c_str());
+    std::vector<const Job*> mine;
+    for (const Job& j : runs)
+      if (j.point == p && j.ok) mine.push_back(&j);
+    std::fprintf(f, "%zu", mine.size());
+    for (const auto& c : kMetrics) {
+      std::vector<double> x;
+      for (const Job* j : mine) x.push_back(c.get(j->m));
+      const Stat st = stat(x);
+      std::fprintf(f, ",%.10g,%.10g", st.mean, st.ci95);
+    }
+    std::fputc('\n', f);
+  }
+  std::fclose(f);
+
+  // mnt.csv: MNT per twin key (e.g. per UAV count), over the seeds.
+  f = create(s.out / "mnt.csv");
+  if (!twin_keys.empty() && !twin_keys[0].empty())
+    for (const auto& kv : twin_keys[0]) std::fprintf(f, "%s,", kv.first.c_str());
+  std::fputs("n,mnt_mean_seconds,mnt_ci95_seconds\n", f);
+  for (std::size_t k = 0; k < twin_keys.size(); ++k) {
+    for (const auto& kv : twin_keys[k]) std::fprintf(f, "%s,", cell(kv.second).c_str());
+    std::vector<double> x;
+    for (const Job& j : twins)
+      if (j.point == k && j.ok) x.push_back(j.m.nt_mean);
+    const Stat st = stat(x);
+    std::fprintf(f, "%zu,%.10g,%.10g\n", st.n, st.mean, st.ci95);
+  }
+  std::fclose(f);
+  if (!a.quiet)
+    std::printf(
+        "sweep: %zu runs and %zu twins in %s (runs.csv, aggregate.csv, mnt.csv), %d failed\n",
+        runs.size(), twins.size(), s.out.string().c_str(), failed);
+  return failed ? 3 : 0;
+}
+
+}  // namespace
+
+int sweep_main(int argc, char** argv) {
+  try {
+    return sweep(parse(argc, argv));
+  } catch (const UsageError& e) {
+    if (*e.what()) std::fprintf(stderr, "uavwarp sweep: error: %s\n", e.what());
+    std::fputs(kUsage, *e.what() ? stderr : stdout);
+    return *e.what() ? 2 : 0;
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "uavwarp sweep: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "uavwarp sweep: error: %s\n", e.what());
+    return 1;
+  }
+}
