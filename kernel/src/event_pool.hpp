@@ -63,7 +63,6 @@ class EventPool {
   // Bytes of blocks handed out and not yet released through this pool (may go negative for a
   // pool that frees more foreign blocks than it allocates; sum over pools is exact).
   std::int64_t in_use() const noexcept { return in_use_; }
-  std::size_t reserved() const noexcept { return reserved_; }
 
  private:
   Event* refill(int cls) {
@@ -71,7 +70,6 @@ class EventPool {
     const std::size_t slab = bs >= (std::size_t{1} << 16) ? bs * 4 : (std::size_t{1} << 16);
     auto* base = static_cast<std::byte*>(::operator new[](slab, std::align_val_t{kPayloadAlign}));
     slabs_.emplace_back(base);
-    reserved_ += slab;
     // Thread all blocks but the first onto the free list, in address order.
     const std::size_t n = slab / bs;
     for (std::size_t i = n; i-- > 1;) {
@@ -91,7 +89,6 @@ class EventPool {
   std::array<Event*, kClasses> free_{};
   std::vector<std::unique_ptr<std::byte[], AlignedDelete>> slabs_;
   std::int64_t in_use_ = 0;
-  std::size_t reserved_ = 0;
 };
 
 }  // namespace uavwarp::detail

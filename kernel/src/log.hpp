@@ -52,7 +52,6 @@ class Log {
     }
   }
 
-  std::size_t capacity_bytes() const noexcept { return data_.capacity() * sizeof(T); }
   std::size_t live_bytes() const noexcept { return size() * sizeof(T); }
 
  private:

@@ -50,10 +50,6 @@ class PendingSet {
       if (i < heap_.size()) sift_down_from(i);
   }
 
-  template <class F>
-  void for_each(F f) const {
-    for (const Entry& e : heap_) f(e.ev);
-  }
   void clear() noexcept { heap_.clear(); }
 
  private:

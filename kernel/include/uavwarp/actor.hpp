@@ -30,7 +30,6 @@ class ActorBase {
   // State saving, implemented by Actor<State>.
   virtual void save_state(StateWriter& w) const = 0;
   virtual void restore_state(StateReader& r) = 0;
-  virtual std::size_t state_size_hint() const = 0;
 
   // ---- kernel-owned part of the saved state ----
   ActorId id_ = 0;
@@ -66,7 +65,6 @@ class Actor : public ActorBase {
       ar(state);
     }
   }
-  std::size_t state_size_hint() const final { return sizeof(State); }
 };
 
 }  // namespace uavwarp
