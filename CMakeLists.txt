@@ -11,6 +11,9 @@ endif()
 
 option(UAVWARP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(UAVWARP_BUILD_BENCH "Build the Google Benchmark drivers" ON)
+# The viewer test drives Debian's Chromium; the TSan preset turns it off (httplib and Chromium are
+# not built with TSan, so its reports there would be about them, not us).
+option(UAVWARP_BROWSER_TESTS "Run the viewer's browser test (needs node, npm ci, chromium)" ON)
 set(UAVWARP_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address' (ASan+UBSan) or 'thread'")
 
 # The executable lands at the root of the build directory (build/uavwarp).

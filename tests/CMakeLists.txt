@@ -12,3 +12,7 @@ target_compile_definitions(uavwarp_tests PRIVATE
   UAVWARP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(uavwarp_tests uavwarp)
 gtest_discover_tests(uavwarp_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The plotting scripts in tools/ (Python, run by CTest).
+add_subdirectory(plots)
+# The Simulation Viewer in headless Chromium.
+add_subdirectory(viewer)

@@ -11,8 +11,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # Why each package is here: README.md, "Dependencies".
-PACKAGES=(cmake ninja-build g++ libeigen3-dev libboost-fiber-dev libboost-context-dev libcereal-dev
-  libbenchmark-dev libgtest-dev libgmock-dev libtoml11-dev)
+PACKAGES=(cmake ninja-build g++ pkg-config libeigen3-dev libboost-fiber-dev libboost-context-dev
+  libcereal-dev libbenchmark-dev libgtest-dev libgmock-dev libtoml11-dev libcpp-httplib-dev
+  nlohmann-json3-dev python3-matplotlib chromium fonts-liberation)
 
 deps() {
   local missing=()
@@ -23,6 +24,22 @@ deps() {
     echo "installing: ${missing[*]}" >&2
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  fi
+  npm_deps
+}
+
+# The viewer's npm packages (uPlot, served to the page; playwright-core, for its browser test),
+# pinned by tools/viewer/package-lock.json. A machine with its own Node.js keeps it.
+npm_deps() {
+  if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+    echo "installing: nodejs npm" >&2
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null
+  fi
+  local stamp=tools/viewer/node_modules/.package-lock.json
+  if [ ! -f "$stamp" ] || [ tools/viewer/package-lock.json -nt "$stamp" ]; then
+    echo "npm ci in tools/viewer" >&2
+    (cd tools/viewer && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
   fi
 }
 
@@ -47,6 +64,7 @@ case "${1:-}" in
     build release
     mkdir -p out
     ./build/uavwarp run configs/paper.toml --out out/paper --stats-json out/paper/stats.json
+    echo "replay it in the Simulation Viewer: build/uavwarp view out/paper"
     ;;
   test) run_tests release ;;
   test-asan) run_tests asan ;;

@@ -474,8 +474,9 @@ int sweep(const Args& a) {
   std::fclose(f);
   if (!a.quiet)
     std::printf(
-        "sweep: %zu runs and %zu twins in %s (runs.csv, aggregate.csv, mnt.csv), %d failed\n",
-        runs.size(), twins.size(), s.out.string().c_str(), failed);
+        "sweep: %zu runs and %zu twins in %s (runs.csv, aggregate.csv, mnt.csv), %d failed\n"
+        "plot it: tools/plot_sweep.py %s\n",
+        runs.size(), twins.size(), s.out.string().c_str(), failed, s.out.string().c_str());
   return failed ? 3 : 0;
 }
 

@@ -22,6 +22,7 @@
 #include "uavwarp/config.hpp"
 #include "uavwarp/digest.hpp"
 #include "uavwarp/run.hpp"
+#include "view.hpp"
 
 namespace {
 
@@ -33,6 +34,8 @@ constexpr const char* kHelp =
     R"(usage: uavwarp run CONFIG [options]       run the simulation CONFIG describes
        uavwarp validate CONFIG [options]  check CONFIG, print every effective value
        uavwarp sweep SWEEP.toml [...]     run a grid of scenarios (see 'uavwarp sweep --help')
+       uavwarp view OUTDIR [...]          open the Simulation Viewer on a run's output directory
+                                          (see 'uavwarp view --help')
        uavwarp --help
 
 options (each flag overrides the config key in parentheses):
@@ -118,7 +121,8 @@ void parse_option(Args& a, int argc, char** argv, int& i) {
 
 Args parse_args(int argc, char** argv) {
   Args a;
-  const std::string expected = "expected 'run' or 'validate' (see 'uavwarp --help')";
+  const std::string expected =
+      "expected 'run', 'validate', 'sweep' or 'view' (see 'uavwarp --help')";
   if (argc < 2) throw UsageError("missing subcommand: " + expected);
   a.command = argv[1];
   if (a.command == "--help" || a.command == "-h" || a.command == "help") {
@@ -261,6 +265,8 @@ int fail(int code, const char* message) {
 
 int main(int argc, char** argv) {
   if (argc >= 2 && std::string_view(argv[1]) == "sweep") return sweep_main(argc - 1, argv + 1);
+  if (argc >= 2 && std::string_view(argv[1]) == "view")
+    return uavwarp::view::view_main(argc - 1, argv + 1);
   try {
     return dispatch(argc, argv);
   } catch (const UsageError& e) {
