@@ -5,10 +5,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
 #include <numeric>
 #include <random>
 #include <set>
+#include <thread>
 #include <tuple>
 #include <unordered_set>
 
@@ -261,6 +264,93 @@ TEST(EventPool, FreedBlockIsHandedOutNextLifo) {
   pool.release(b);
   pool.release(c);
   EXPECT_EQ(pool.in_use(), 0);
+}
+
+TEST(EventPool, ForeignReleaseGoesBackToTheOwner) {
+  // A block bigger than a shared slab gets a slab of its own: one block, so the owner's free list
+  // is empty until the block comes back.
+  constexpr std::size_t kBig = 70000;
+  EventPool owner, other;
+  Event* e = owner.allocate(kBig);
+  const std::size_t reserved = owner.reserved_bytes();
+  other.release(e);
+  EXPECT_EQ(other.reserved_bytes(), 0u);
+  EXPECT_EQ(owner.allocate(kBig), e);  // taken back from the return stack, no new slab
+  EXPECT_EQ(owner.reserved_bytes(), reserved);
+  // The releasing pool does not hand it out either.
+  Event* mine = other.allocate(kBig);
+  EXPECT_NE(mine, e);
+  other.release(mine);
+  owner.release(e);
+  EXPECT_EQ(owner.in_use() + other.in_use(), 0);
+}
+
+// One-way traffic (one pool allocates, the other frees) must not grow memory: before blocks went
+// back to their owner, the allocating pool carved a new slab every 1,000 events.
+TEST(EventPool, OneWayTrafficBetweenThreadsStaysBounded) {
+  EventPool producer_pool, consumer_pool;
+  constexpr int kEvents = 400'000;
+  std::vector<Event*> handoff, back;  // producer -> consumer, consumer -> producer
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  std::thread consumer([&] {
+    std::vector<Event*> batch;
+    for (;;) {
+      {
+        std::unique_lock lock(m);
+        cv.wait(lock, [&] { return done || !handoff.empty(); });
+        batch.swap(handoff);
+        if (batch.empty() && done) return;
+      }
+      for (Event* e : batch) {
+        EXPECT_EQ(e->payload_data()[0], std::byte{0x5a});
+        consumer_pool.release(e);
+      }
+      batch.clear();
+      // A little traffic the other way: the producer frees what the consumer allocated.
+      Event* back_event = consumer_pool.allocate(200);
+      std::lock_guard lock(m);
+      back.push_back(back_event);
+    }
+  });
+  std::vector<Event*> out;
+  for (int i = 0; i < kEvents; ++i) {
+    Event* e = producer_pool.allocate(8);
+    e->payload_data()[0] = std::byte{0x5a};
+    out.push_back(e);
+    if (out.size() == 256) {
+      // Bounded in flight, as the kernel's GVT bounds what is not yet fossil-collected.
+      for (;;) {
+        std::unique_lock lock(m);
+        if (handoff.size() < 4096) break;
+        lock.unlock();
+        std::this_thread::yield();
+      }
+      std::vector<Event*> returned;
+      {
+        std::lock_guard lock(m);
+        handoff.insert(handoff.end(), out.begin(), out.end());
+        returned.swap(back);
+      }
+      cv.notify_one();
+      out.clear();
+      for (Event* e : returned) producer_pool.release(e);
+    }
+  }
+  {
+    std::lock_guard lock(m);
+    handoff.insert(handoff.end(), out.begin(), out.end());
+    done = true;
+  }
+  cv.notify_one();
+  consumer.join();
+  for (Event* e : back) producer_pool.release(e);
+  // At most ~9,000 96-byte blocks are in flight (handoff, the consumer's batch, the producer's
+  // batch): about 14 slabs of 64 KiB. Without the return to the owner it would be ~590.
+  EXPECT_LE(producer_pool.reserved_bytes(), 32 * EventPool::kSlabAlign);
+  EXPECT_LE(consumer_pool.reserved_bytes(), 4 * EventPool::kSlabAlign);
+  EXPECT_EQ(producer_pool.in_use() + consumer_pool.in_use(), 0);
 }
 
 TEST(EventPool, SizeClassesAlignmentAndAccounting) {
