@@ -6,9 +6,11 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <optional>
 #include <thread>
 
@@ -51,6 +53,15 @@ struct ProcessedEntry {
   Index out_begin;   // first output byte of this event
   bool checkpoint;   // a checkpoint epoch starts here
 };
+
+// Rollbacks by the type of the event that caused them. The table spans all of MsgType so that no
+// type is folded into another; calloc'd, so only the pages of types that do roll back become
+// resident, and counting one is an increment.
+struct CauseCount {
+  std::uint64_t primary;
+  std::uint64_t secondary;
+};
+constexpr std::size_t kMsgTypes = std::size_t{std::numeric_limits<MsgType>::max()} + 1;
 
 struct ProfileRow {
   std::uint64_t round;
@@ -178,6 +189,7 @@ class Worker final : public Engine {
     gvt_interval_ = std::max(1u, o.gvt_interval);
     memory_budget_ = o.memory_mb > 0 ? static_cast<std::int64_t>(o.memory_mb * 1048576.0) : 0;
     lookahead_ = std::max(0.0, setup_.model.lookahead());
+    if (!causes_) throw std::bad_alloc();
   }
 
   void add_lp(std::unique_ptr<Lp> lp) {
@@ -276,6 +288,7 @@ class Worker final : public Engine {
   std::uint64_t anti_messages() const { return anti_messages_; }
   std::uint64_t primary() const { return primary_; }
   std::uint64_t secondary() const { return secondary_; }
+  const CauseCount& cause(MsgType t) const { return causes_[t]; }
   bool finished() const { return finished_; }
   std::uint64_t gvt_violations() const { return gvt_violations_; }
   std::uint64_t my_round() const { return my_round_; }
@@ -359,6 +372,7 @@ class Worker final : public Engine {
     }
     if (e->key_ < lp.lvt) {
       ++primary_;
+      ++causes_[e->type_].primary;
       rollback(lp, first_after(lp, e->key_));
     }
     push_pending(e);
@@ -371,6 +385,7 @@ class Worker final : public Engine {
           lp.processed[i].ev->uid_ == anti->uid_) {
         Event* twin = lp.processed[i].ev;
         ++secondary_;
+        ++causes_[twin->type_].secondary;
         rollback(lp, i);
         twin->flags_ |= Event::kCancelled;  // back in the heap now; dropped when it surfaces
         ++lazy_cancelled_;
@@ -869,6 +884,8 @@ class Worker final : public Engine {
   std::uint64_t primary_ = 0;
   std::uint64_t secondary_ = 0;
   std::uint64_t gvt_violations_ = 0;
+  std::unique_ptr<CauseCount[], decltype(&std::free)> causes_{
+      static_cast<CauseCount*>(std::calloc(kMsgTypes, sizeof(CauseCount))), &std::free};
 };
 
 class ProfileWriter {
@@ -1036,6 +1053,16 @@ class Cluster {
       s.primary_rollbacks += w->primary();
       s.secondary_rollbacks += w->secondary();
       s.gvt_violations += w->gvt_violations();
+    }
+    for (std::size_t t = 0; t < kMsgTypes; ++t) {
+      RollbackCause c;
+      for (auto& w : workers) {
+        c.primary += w->cause(static_cast<MsgType>(t)).primary;
+        c.secondary += w->cause(static_cast<MsgType>(t)).secondary;
+      }
+      if (c.primary == 0 && c.secondary == 0) continue;
+      c.type = sh.setup.model.message_name(static_cast<MsgType>(t));
+      s.rollback_causes.push_back(std::move(c));
     }
     s.gvt_rounds = sh.done_round.load();
     s.throttle_rounds = sh.throttle_rounds.load();

@@ -256,6 +256,15 @@ std::string stats_json(const RunStats& s) {
                   static_cast<unsigned long long>(l.rollbacks));
     o += buf;
   }
+  o += "\n  ],\n  \"rollback_causes\": [";
+  for (std::size_t i = 0; i < s.rollback_causes.size(); ++i) {
+    const auto& c = s.rollback_causes[i];
+    char buf[80];
+    std::snprintf(buf, sizeof buf, "\", \"primary\": %llu, \"secondary\": %llu}",
+                  static_cast<unsigned long long>(c.primary),
+                  static_cast<unsigned long long>(c.secondary));
+    o += std::string(i ? "," : "") + "\n    {\"type\": \"" + c.type + buf;
+  }
   o += "\n  ]\n}\n";
   return o;
 }

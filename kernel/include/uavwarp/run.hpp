@@ -46,6 +46,14 @@ struct LpStats {
   std::uint64_t rollbacks = 0;
 };
 
+// Rollbacks of one message type: primary ones by the type of the straggler, secondary ones by the
+// type of the processed event an anti-message cancelled.
+struct RollbackCause {
+  std::string type;  // Model::message_name
+  std::uint64_t primary = 0;
+  std::uint64_t secondary = 0;
+};
+
 struct RunStats {
   std::string model;
   Mode mode = Mode::sequential;
@@ -71,6 +79,7 @@ struct RunStats {
   // Kernel self-check: events below GVT that ran again or rolled back (always 0 when correct).
   std::uint64_t gvt_violations = 0;
   std::vector<LpStats> per_lp;
+  std::vector<RollbackCause> rollback_causes;  // optimistic mode: non-zero types, by type id
 };
 
 // A model error found while running (a committed event broke a rule), or a run that cannot
