@@ -338,6 +338,19 @@ std::vector<FileCheck> check_run_dir(const fs::path& dir, const fs::path& profil
     c.message = why.empty() ? "ok" : why;
     out.push_back(std::move(c));
   }
+  // Only the UAV model writes a mission (summary, trajectory, CSVs). A run of another model
+  // (PHOLD) still has a profile and statistics to show, so its missing mission is not a problem.
+  const auto stats = std::find_if(out.begin(), out.end(),
+                                  [](const FileCheck& c) { return c.name == "stats.json"; });
+  if (stats != out.end() && stats->status == "ok") {
+    const auto model = json::parse(read_all(stats->path)).value("model", std::string("uav"));
+    if (model != "uav")
+      for (auto& c : out)
+        if (c.required && c.status == "missing") {
+          c.required = false;
+          c.message = "not written by the " + model + " model";
+        }
+  }
   return out;
 }
 
