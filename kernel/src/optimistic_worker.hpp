@@ -803,8 +803,9 @@ class Worker final : public Engine {
       while (!lp.processed[keep].checkpoint) --keep;
     }
     if (keep == begin) return;
-    for (Index j = begin; j < keep; ++j) pool_.release(lp.processed[j].ev);
+    // Read before the release: a released block may at once be reused by the worker that owns it.
     lp.freed_key = lp.processed[keep - 1].ev->key_;
+    for (Index j = begin; j < keep; ++j) pool_.release(lp.processed[j].ev);
     if (keep < end) {
       const ProcessedEntry& k = lp.processed[keep];
       lp.sent.drop_front(k.sent_begin);

@@ -58,8 +58,9 @@ class SequentialEngine final : public Engine {
       }
       fp.commit(*e);
       ++per_lp[setup_.lp_of[e->dst_]].committed;
+      const Time t = e->key_.time;
       pool_.release(e);
-      if ((++n & 0xFFFF) == 0 && progress.due()) progress.maybe_print(e->key_.time, n, n);
+      if ((++n & 0xFFFF) == 0 && progress.due()) progress.maybe_print(t, n, n);
     }
     progress.finish();
     if (error_) throw RunError(*error_);
