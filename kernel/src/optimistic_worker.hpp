@@ -62,27 +62,30 @@ struct ProfileRow {
   LpStats delta;
 };
 
-struct Lp {
+// Every event touches an LP's log tails, LVT and checkpoint counters; the heap streams through L1
+// between two events of one LP, so those fields come first and share as few lines as possible,
+// and what only fossil collection, rollback or Cereal states need comes last.
+struct alignas(64) Lp {
   explicit Lp(LpId i) : id(i), writer(state_bytes.storage()) {}
 
-  LpId id;
   Log<ProcessedEntry> processed;
-  Log<SentRecord> sent;
   Log<StateRecord> states;
   Log<std::byte> state_bytes;
-  Log<std::byte> out;  // tentative output records (RecordHeader + bytes)
-  StateWriter writer;
-  UidSet cancelled;  // anti-messages waiting for their positive twin
+  Log<SentRecord> sent;
   EventKey lvt = kMinKey;
-  EventKey freed_key = kMinKey;
-  Index commit_idx = 0;
   std::uint64_t epoch = kNoEpoch;
   std::uint32_t since_ckpt = 0;
   std::uint32_t chi = 1;
   bool force_ckpt = true;
-  std::optional<std::pair<EventKey, std::string>> error;
   LpStats stats;
+  UidSet cancelled;    // anti-messages waiting for their positive twin
+  Log<std::byte> out;  // tentative output records (RecordHeader + bytes)
+  LpId id;
+  EventKey freed_key = kMinKey;
+  Index commit_idx = 0;
+  std::optional<std::pair<EventKey, std::string>> error;
   LpStats reported;  // stats at the last profile row
+  StateWriter writer;
 };
 
 // One worker's handoff to the commit thread for one GVT round.
