@@ -43,7 +43,14 @@ class EventPool {
     const int cls = class_of(payload);
     Event* e = free_[cls];
     if (e != nullptr) [[likely]] {
-      free_[cls] = e->next_.load(std::memory_order_relaxed);
+      Event* next = e->next_.load(std::memory_order_relaxed);
+      free_[cls] = next;
+      // A block freed in bulk (fossil collection) is cold by the time it is reused; fetch the
+      // next one now, an event ahead of the allocation that reads its link and writes its header.
+      if (next != nullptr) {
+        __builtin_prefetch(next, 1);
+        __builtin_prefetch(reinterpret_cast<const std::byte*>(next) + sizeof(Event) - 1, 1);
+      }
     } else {
       e = refill(cls);
     }
