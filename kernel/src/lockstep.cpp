@@ -120,7 +120,7 @@ void Worker::init_actor(ActorId a) {
 void Worker::process_window(Time window_end) {
   const auto actors = sh_.setup.actors;
   const bool log = sh_.setup.message_log;
-  while (!heap_.empty() && heap_.top().key.time < window_end) {
+  while (!heap_.empty() && heap_.top_time() < window_end) {
     Event* e = heap_.pop();
     cur_key_ = &e->key_;
     cur_actor_ = e->dst_;
@@ -187,7 +187,7 @@ void Worker::take_inbound() {
     for (Event* e : w->outbox[id_]) heap_.push(e);
     w->outbox[id_].clear();
   }
-  next_time = heap_.empty() ? kInf : heap_.top().key.time;
+  next_time = heap_.empty() ? kInf : heap_.top_time();
 }
 
 void Worker::release_all() {

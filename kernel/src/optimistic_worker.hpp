@@ -425,7 +425,7 @@ class Worker final : public Engine {
   // Publishes where this worker is and reads where the slowest one is (every few events: the
   // hint only steers optimism, correctness never depends on it).
   void refresh_hints() {
-    const double mine = heap_.empty() ? kInf : heap_.top().key.time;
+    const double mine = heap_.empty() ? kInf : heap_.top_time();
     slot_.lvt_hint.store(mine, std::memory_order_relaxed);
     double m = kInf;
     for (const auto& s : sh_.slots) m = std::min(m, s.lvt_hint.load(std::memory_order_relaxed));
@@ -450,7 +450,7 @@ class Worker final : public Engine {
 
   Event* next_event() {
     while (!heap_.empty()) {
-      Event* e = heap_.top().ev;
+      Event* e = heap_.top_event();
       if (e->flags_ & Event::kCancelled) {
         pool_.release(pop_pending());
         continue;
@@ -460,7 +460,7 @@ class Worker final : public Engine {
         pool_.release(pop_pending());
         continue;
       }
-      if (!allowed(e->key_.time)) return nullptr;
+      if (!allowed(heap_.top_time())) return nullptr;
       return pop_pending();
     }
     return nullptr;
@@ -585,7 +585,7 @@ class Worker final : public Engine {
   }
 
   void cut(std::uint64_t r) {
-    double m = heap_.empty() ? kInf : heap_.top().key.time;
+    double m = heap_.empty() ? kInf : heap_.top_time();
     for (const Event* d : deferred_) m = std::min(m, d->key_.time);
     recv_old_ += recv_new_;
     recv_new_ = 0;
@@ -731,8 +731,7 @@ class Worker final : public Engine {
       }
     }
     if (!setup_.options.profile_path.empty())
-      h.rows.push_back(
-          {round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top().key.time, wsum});
+      h.rows.push_back({round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top_time(), wsum});
     std::stable_sort(
         h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {
           return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <

@@ -1,9 +1,11 @@
-// The pending-event set: a 4-ary min-heap of (key, event) pairs. Keys are stored inline so a
-// comparison never chases the event pointer; four children per node halve the depth of a binary
-// heap and keep siblings in one cache line pair.
+// The pending-event set: a 4-ary min-heap of (time, event) pairs. Only the time is stored inline:
+// it decides almost every comparison, and a 16-byte entry puts a node's four children in one
+// 64-byte line (the storage is offset so that every sibling group is line-aligned), half the
+// memory traffic of inline full keys. Equal times fall back to the events' (gen, src, seq).
 #pragma once
 
 #include <cstddef>
+#include <new>
 #include <vector>
 
 #include "uavwarp/event.hpp"
@@ -13,28 +15,58 @@ namespace uavwarp::detail {
 class PendingSet {
  public:
   struct Entry {
-    EventKey key;
+    Time time;
+    Event* ev;
+  };
+  struct Top {
+    const EventKey& key;
     Event* ev;
   };
 
-  bool empty() const noexcept { return heap_.empty(); }
-  std::size_t size() const noexcept { return heap_.size(); }
-  const Entry& top() const noexcept { return heap_.front(); }
-  void reserve(std::size_t n) { heap_.reserve(n); }
+  PendingSet() : heap_(kPad) {}
+
+  bool empty() const noexcept { return heap_.size() == kPad; }
+  std::size_t size() const noexcept { return heap_.size() - kPad; }
+  Time top_time() const noexcept { return heap_[kPad].time; }
+  Event* top_event() const noexcept { return heap_[kPad].ev; }
+  Top top() const noexcept { return {heap_[kPad].ev->key_, heap_[kPad].ev}; }
+  void reserve(std::size_t n) { heap_.reserve(n + kPad); }
 
   void push(Event* e) {
-    heap_.push_back({e->key_, e});
-    sift_up(heap_.size() - 1);
+    heap_.push_back({e->key_.time, e});
+    sift_up(size() - 1, heap_.back());
   }
 
+  // Floyd's bottom-up pop: the hole left by the minimum descends to a leaf along the smaller
+  // children (three comparisons a level, none against the moved element), then the last element
+  // rises from there, usually not at all, since it came from the bottom.
   Event* pop() noexcept {
-    Event* out = heap_.front().ev;
+    Event* out = at(0).ev;
     const Entry last = heap_.back();
     heap_.pop_back();
-    if (!heap_.empty()) {
-      heap_.front() = last;
-      sift_down_from(0);
+    const std::size_t n = size();
+    if (n == 0) return out;
+    std::size_t i = 0;
+    for (;;) {
+      const std::size_t c0 = i * kArity + 1;
+      if (c0 + kArity <= n) {
+        const std::size_t a = before(at(c0 + 1), at(c0)) ? c0 + 1 : c0;
+        const std::size_t b = before(at(c0 + 3), at(c0 + 2)) ? c0 + 3 : c0 + 2;
+        const std::size_t best = before(at(b), at(a)) ? b : a;
+        at(i) = at(best);
+        i = best;
+      } else {
+        if (c0 < n) {
+          std::size_t best = c0;
+          for (std::size_t c = c0 + 1; c < n; ++c)
+            if (before(at(c), at(best))) best = c;
+          at(i) = at(best);
+          i = best;
+        }
+        break;
+      }
     }
+    sift_up(i, last);
     return out;
   }
 
@@ -42,48 +74,73 @@ class PendingSet {
   // cancelled events are purged in bulk); O(n).
   template <class Pred>
   void remove_if(Pred pred) {
-    std::size_t w = 0;
-    for (std::size_t r = 0; r < heap_.size(); ++r)
+    std::size_t w = kPad;
+    for (std::size_t r = kPad; r < heap_.size(); ++r)
       if (!pred(heap_[r].ev)) heap_[w++] = heap_[r];
     heap_.resize(w);
-    for (std::size_t i = heap_.size() / kArity + 1; i-- > 0;)
-      if (i < heap_.size()) sift_down_from(i);
+    for (std::size_t i = size() / kArity + 1; i-- > 0;)
+      if (i < size()) sift_down_from(i);
   }
 
-  void clear() noexcept { heap_.clear(); }
+  void clear() noexcept { heap_.resize(kPad); }
 
  private:
   static constexpr std::size_t kArity = 4;
+  // Logical entry i sits at heap_[i + kPad]: children 4i+1..4i+4 then start at a multiple of 4.
+  static constexpr std::size_t kPad = kArity - 1;
 
-  void sift_up(std::size_t i) noexcept {
-    const Entry x = heap_[i];
+  template <class T>
+  struct LineAligned {
+    using value_type = T;
+    LineAligned() = default;
+    template <class U>
+    LineAligned(const LineAligned<U>&) noexcept {}
+    T* allocate(std::size_t n) {
+      return static_cast<T*>(::operator new (n * sizeof(T), std::align_val_t{64}));
+    }
+    void deallocate(T* p, std::size_t) noexcept { ::operator delete (p, std::align_val_t{64}); }
+    friend bool operator==(const LineAligned&, const LineAligned&) noexcept { return true; }
+  };
+
+  static bool before(const Entry& a, const Entry& b) noexcept {
+    if (a.time != b.time) return a.time < b.time;
+    const EventKey& x = a.ev->key_;
+    const EventKey& y = b.ev->key_;
+    if (x.gen != y.gen) return x.gen < y.gen;
+    if (x.src != y.src) return x.src < y.src;
+    return x.seq < y.seq;
+  }
+
+  Entry& at(std::size_t i) noexcept { return heap_[i + kPad]; }
+
+  void sift_up(std::size_t i, const Entry x) noexcept {
     while (i > 0) {
       const std::size_t p = (i - 1) / kArity;
-      if (!(x.key < heap_[p].key)) break;
-      heap_[i] = heap_[p];
+      if (!before(x, at(p))) break;
+      at(i) = at(p);
       i = p;
     }
-    heap_[i] = x;
+    at(i) = x;
   }
 
   void sift_down_from(std::size_t i) noexcept {
-    const Entry x = heap_[i];
-    const std::size_t n = heap_.size();
+    const Entry x = at(i);
+    const std::size_t n = size();
     for (;;) {
       const std::size_t c0 = i * kArity + 1;
       if (c0 >= n) break;
       std::size_t best = c0;
       const std::size_t cend = c0 + kArity < n ? c0 + kArity : n;
       for (std::size_t c = c0 + 1; c < cend; ++c)
-        if (heap_[c].key < heap_[best].key) best = c;
-      if (!(heap_[best].key < x.key)) break;
-      heap_[i] = heap_[best];
+        if (before(at(c), at(best))) best = c;
+      if (!before(at(best), x)) break;
+      at(i) = at(best);
       i = best;
     }
-    heap_[i] = x;
+    at(i) = x;
   }
 
-  std::vector<Entry> heap_;
+  std::vector<Entry, LineAligned<Entry>> heap_;
 };
 
 }  // namespace uavwarp::detail

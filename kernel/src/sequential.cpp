@@ -42,7 +42,7 @@ class SequentialEngine final : public Engine {
     Progress progress(setup_.options.progress, "sequential", end);
     std::uint64_t n = 0;
     while (!pending_.empty() && !error_) {
-      if (!(pending_.top().key.time < end)) break;
+      if (!(pending_.top_time() < end)) break;
       Event* e = pending_.pop();
       ActorBase& a = *actors[e->dst_];
       current_ = &e->key_;
