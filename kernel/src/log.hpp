@@ -45,7 +45,8 @@ class Log {
     assert(new_begin >= head_ && new_begin <= end());
     head_ = new_begin;
     const std::size_t dead = static_cast<std::size_t>(head_ - base_);
-    // Compact once the dead prefix outweighs the live part: amortised O(1) per element.
+    // Compact once the dead prefix outweighs the live part: amortised O(1) per element, and the
+    // storage stays within about twice what is live plus a page.
     if (dead >= kMinCompact && dead * 2 >= data_.size()) {
       data_.erase(data_.begin(), data_.begin() + static_cast<std::ptrdiff_t>(dead));
       base_ = head_;
@@ -55,7 +56,9 @@ class Log {
   std::size_t live_bytes() const noexcept { return size() * sizeof(T); }
 
  private:
-  static constexpr std::size_t kMinCompact = 1024;
+  // A page's worth: an LP's logs hold a GVT round or so of entries each, and a fixed 1024 entries
+  // would keep several times that (3-7 MB over PHOLD's 32-64 LPs) resident for nothing.
+  static constexpr std::size_t kMinCompact = 4096 / sizeof(T) > 16 ? 4096 / sizeof(T) : 16;
   std::vector<T> data_;
   Index base_ = 0;  // logical index of data_[0]
   Index head_ = 0;  // first live element
