@@ -30,9 +30,13 @@ constexpr EventKey kMinKey{-kInf, 0, 0, 0};
 
 using Index = std::uint64_t;
 
+// What an anti-message needs, in 32 bytes: the key's sender is the actor of the processed event
+// that sent it, so it is not stored.
 struct SentRecord {
-  EventKey key;
+  Time time;
+  std::uint64_t seq;
   std::uint64_t uid;
+  std::uint32_t gen;
   ActorId dst;
 };
 
@@ -46,10 +50,10 @@ struct StateRecord {
 
 struct ProcessedEntry {
   Event* ev;
-  Index sent_begin;  // first SentRecord of this event
-  Index log_begin;   // first StateRecord saved for this event
-  Index out_begin;   // first output byte of this event
-  bool checkpoint;   // a checkpoint epoch starts here
+  Index sent_begin;      // first SentRecord of this event
+  Index log_begin;       // first StateRecord saved for this event
+  Index out_begin : 63;  // first output byte of this event
+  Index checkpoint : 1;  // a checkpoint epoch starts here (in out_begin's spare bit: 32 bytes)
 };
 
 struct ProfileRow {
@@ -193,7 +197,8 @@ class Worker final : public Engine {
 
   void send(Event* e, Time) override {
     e->uid_ = (++uid_counter_ << 10) | id_;
-    if (!in_init_) cur_lp_->sent.push_back({e->key_, e->uid_, e->dst_});
+    if (!in_init_)
+      cur_lp_->sent.push_back({e->key_.time, e->key_.seq, e->uid_, e->key_.gen, e->dst_});
     route(e);
   }
 
@@ -487,7 +492,7 @@ class Worker final : public Engine {
       ++gvt_violations_;  // GVT promised nothing below it would run again
     ActorBase& a = *actors_[e->dst_];
     Lp& lp = *sh_.lp_ptr[a.lp_];
-    ProcessedEntry pe{e, lp.sent.end(), lp.states.end(), lp.out.end(), false};
+    ProcessedEntry pe{e, lp.sent.end(), lp.states.end(), lp.out.end(), 0};
     if (lp.force_ckpt || lp.since_ckpt >= lp.chi) {
       pe.checkpoint = true;
       lp.epoch = lp.processed.end();
@@ -524,7 +529,7 @@ class Worker final : public Engine {
     Index sent_end = lp.sent.end();
     for (Index i = end; i-- > first;) {
       ProcessedEntry& pe = lp.processed[i];
-      for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s]);
+      for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s], pe.ev->dst_);
       sent_end = pe.sent_begin;
       push_pending(pe.ev);
       ++lp.stats.rolled_back;
@@ -556,9 +561,9 @@ class Worker final : public Engine {
     lp.lvt = first > lp.processed.begin() ? lp.processed[first - 1].ev->key_ : lp.freed_key;
   }
 
-  void send_anti(const SentRecord& s) {
+  void send_anti(const SentRecord& s, ActorId src) {
     Event* a = pool_.allocate(0);
-    a->key_ = s.key;
+    a->key_ = EventKey{s.time, s.gen, src, s.seq};
     a->dst_ = s.dst;
     a->uid_ = s.uid;
     a->flags_ = Event::kAnti;
