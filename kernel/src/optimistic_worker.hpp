@@ -185,6 +185,8 @@ class Worker final : public Engine {
     gvt_interval_ = std::max(1u, o.gvt_interval);
     memory_budget_ = o.memory_mb > 0 ? static_cast<std::int64_t>(o.memory_mb * 1048576.0) : 0;
     lookahead_ = std::max(0.0, setup_.model.lookahead());
+    bounded_ = window_ > 0 || adaptive_;
+    message_log_ = setup_.message_log;
   }
 
   void add_lp(std::unique_ptr<Lp> lp) {
@@ -420,6 +422,7 @@ class Worker final : public Engine {
   // Execution -----------------------------------------------------------------------------------
   bool allowed(Time t) const {
     if (!(t < end_)) return false;
+    if (!bounded_) return true;
     const double g = gvt_;
     if (window_ > 0 && !(t < g + window_) && !(t <= g)) return false;
     if (throttled_ && !(t <= g + lookahead_)) return false;
@@ -506,7 +509,7 @@ class Worker final : public Engine {
     cur_actor_ = e->dst_;
     ctx_.bind(a, e->key_);
     a.on_event(ctx_, *e);
-    if (setup_.message_log) {
+    if (message_log_) {
       const MessageLogRecord rec{e->dst_, e->type_};
       emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});
     }
@@ -624,6 +627,7 @@ class Worker final : public Engine {
       seen_round_ = done;
       gvt_ = sh_.gvt.load(std::memory_order_acquire);
       throttled_ = sh_.throttled.load(std::memory_order_relaxed);
+      bounded_ = window_ > 0 || throttled_ || adaptive_;
       fossil_collect(gvt_, done);
       adapt_lead(gvt_);
       if (!(gvt_ < end_) || sh_.fail_round.load(std::memory_order_acquire) <= done)
@@ -848,6 +852,8 @@ class Worker final : public Engine {
   bool in_init_ = false;
   bool finished_ = false;
   bool throttled_ = false;
+  bool bounded_ = false;  // any bound but end_time on which events may run (allowed())
+  bool message_log_ = false;
   bool adaptive_chi_ = false;
   bool adaptive_ = false;
   double slowest_ = -kInf;  // slowest worker's hint
