@@ -43,14 +43,7 @@ class EventPool {
     const int cls = class_of(payload);
     Event* e = free_[cls];
     if (e != nullptr) [[likely]] {
-      Event* next = e->next_.load(std::memory_order_relaxed);
-      free_[cls] = next;
-      // A block freed in bulk (fossil collection) is cold by the time it is reused; fetch the
-      // next one now, an event ahead of the allocation that reads its link and writes its header.
-      if (next != nullptr) {
-        __builtin_prefetch(next, 1);
-        __builtin_prefetch(reinterpret_cast<const std::byte*>(next) + sizeof(Event) - 1, 1);
-      }
+      free_[cls] = e->next_.load(std::memory_order_relaxed);
     } else {
       e = refill(cls);
     }

@@ -48,7 +48,6 @@ class Fingerprint {
     p.digest = h;
     ++p.count;
   }
-  void prefetch(ActorId a) const noexcept { __builtin_prefetch(&per_actor_[a], 1); }
   std::uint64_t combine(std::uint64_t model_digest) const noexcept {
     Digest d;
     for (std::size_t a = 0; a < per_actor_.size(); ++a)

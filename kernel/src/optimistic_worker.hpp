@@ -763,16 +763,7 @@ class Worker final : public Engine {
   void commit(Lp& lp, double g, std::uint64_t round, RecordBatch& batch) {
     Index i = lp.commit_idx;
     const Index end = lp.processed.end();
-    // The events and fingerprint entries met here were last touched a GVT round ago: fetch them a
-    // few iterations ahead (the fingerprint's from an event fetched earlier still).
-    constexpr Index kEventAhead = 16, kActorAhead = 8;
     while (i < end && lp.processed[i].ev->key_.time < g) {
-      if (i + kEventAhead < end) {
-        const auto* p = reinterpret_cast<const std::byte*>(lp.processed[i + kEventAhead].ev);
-        __builtin_prefetch(p);
-        __builtin_prefetch(p + sizeof(Event) - 1);
-      }
-      if (i + kActorAhead < end) sh_.fp.prefetch(lp.processed[i + kActorAhead].ev->dst_);
       const Event& ev = *lp.processed[i].ev;
       if (lp.error && lp.error->first == ev.key_) {
         sh_.fail_committed(ev.key_, lp.error->second, round);
