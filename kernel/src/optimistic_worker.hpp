@@ -763,15 +763,25 @@ class Worker final : public Engine {
   void commit(Lp& lp, double g, std::uint64_t round, RecordBatch& batch) {
     Index i = lp.commit_idx;
     const Index end = lp.processed.end();
-    while (i < end && lp.processed[i].ev->key_.time < g) {
-      const Event& ev = *lp.processed[i].ev;
-      if (lp.error && lp.error->first == ev.key_) {
-        sh_.fail_committed(ev.key_, lp.error->second, round);
-        return;  // nothing after a failed event commits
+    // Locals: the fingerprint's stores could alias the log's indices, which would otherwise be
+    // reloaded for every event.
+    const ProcessedEntry* const pe = lp.processed.at_ptr(i);
+    const Index n = end - i;
+    Fingerprint& fp = sh_.fp;
+    Index k = 0;
+    if (!lp.error) {
+      for (; k < n && pe[k].ev->key_.time < g; ++k) fp.commit(*pe[k].ev);
+    } else {
+      for (; k < n && pe[k].ev->key_.time < g; ++k) {
+        const Event& ev = *pe[k].ev;
+        if (lp.error->first == ev.key_) {
+          sh_.fail_committed(ev.key_, lp.error->second, round);
+          return;  // nothing after a failed event commits
+        }
+        fp.commit(ev);
       }
-      sh_.fp.commit(ev);
-      ++i;
     }
+    i += k;
     lp.stats.committed += i - lp.commit_idx;
     committed_ += i - lp.commit_idx;
     // Move the committed output into the batch.
@@ -799,7 +809,8 @@ class Worker final : public Engine {
       while (!lp.processed[keep].checkpoint) --keep;
     }
     if (keep == begin) return;
-    for (Index j = begin; j < keep; ++j) pool_.release(lp.processed[j].ev);
+    const ProcessedEntry* const pe = lp.processed.at_ptr(begin);
+    for (Index j = 0, n = keep - begin; j < n; ++j) pool_.release(pe[j].ev);
     lp.freed_key = lp.processed[keep - 1].ev->key_;
     if (keep < end) {
       const ProcessedEntry& k = lp.processed[keep];
