@@ -32,9 +32,13 @@ constexpr EventKey kMinKey{-kInf, 0, 0, 0};
 
 using Index = std::uint64_t;
 
+// What an anti-message needs, in 32 bytes: the key's sender is the actor of the processed event
+// that sent it, so it is not stored.
 struct SentRecord {
-  EventKey key;
+  Time time;
+  std::uint64_t seq;
   std::uint64_t uid;
+  std::uint32_t gen;
   ActorId dst;
 };
 
@@ -48,10 +52,10 @@ struct StateRecord {
 
 struct ProcessedEntry {
   Event* ev;
-  Index sent_begin;  // first SentRecord of this event
-  Index log_begin;   // first StateRecord saved for this event
-  Index out_begin;   // first output byte of this event
-  bool checkpoint;   // a checkpoint epoch starts here
+  Index sent_begin;      // first SentRecord of this event
+  Index log_begin;       // first StateRecord saved for this event
+  Index out_begin : 63;  // first output byte of this event
+  Index checkpoint : 1;  // a checkpoint epoch starts here (in out_begin's spare bit: 32 bytes)
 };
 
 // Rollbacks by the type of the event that caused them. The table spans all of MsgType so that no
@@ -73,27 +77,30 @@ struct ProfileRow {
   LpStats delta;
 };
 
-struct Lp {
+// Every event touches an LP's log tails, LVT and checkpoint counters; the heap streams through L1
+// between two events of one LP, so those fields come first and share as few lines as possible,
+// and what only fossil collection, rollback or Cereal states need comes last.
+struct alignas(64) Lp {
   explicit Lp(LpId i) : id(i), writer(state_bytes.storage()) {}
 
-  LpId id;
   Log<ProcessedEntry> processed;
-  Log<SentRecord> sent;
   Log<StateRecord> states;
   Log<std::byte> state_bytes;
-  Log<std::byte> out;  // tentative output records (RecordHeader + bytes)
-  StateWriter writer;
-  UidSet cancelled;  // anti-messages waiting for their positive twin
+  Log<SentRecord> sent;
   EventKey lvt = kMinKey;
-  EventKey freed_key = kMinKey;
-  Index commit_idx = 0;
   std::uint64_t epoch = kNoEpoch;
   std::uint32_t since_ckpt = 0;
   std::uint32_t chi = 1;
   bool force_ckpt = true;
-  std::optional<std::pair<EventKey, std::string>> error;
   LpStats stats;
+  UidSet cancelled;    // anti-messages waiting for their positive twin
+  Log<std::byte> out;  // tentative output records (RecordHeader + bytes)
+  LpId id;
+  EventKey freed_key = kMinKey;
+  Index commit_idx = 0;
+  std::optional<std::pair<EventKey, std::string>> error;
   LpStats reported;  // stats at the last profile row
+  StateWriter writer;
 };
 
 // One worker's handoff to the commit thread for one GVT round.
@@ -190,6 +197,8 @@ class Worker final : public Engine {
     memory_budget_ = o.memory_mb > 0 ? static_cast<std::int64_t>(o.memory_mb * 1048576.0) : 0;
     lookahead_ = std::max(0.0, setup_.model.lookahead());
     if (!causes_) throw std::bad_alloc();
+    bounded_ = window_ > 0 || adaptive_;
+    message_log_ = setup_.message_log;
   }
 
   void add_lp(std::unique_ptr<Lp> lp) {
@@ -202,7 +211,8 @@ class Worker final : public Engine {
 
   void send(Event* e, Time) override {
     e->uid_ = (++uid_counter_ << 10) | id_;
-    if (!in_init_) cur_lp_->sent.push_back({e->key_, e->uid_, e->dst_});
+    if (!in_init_)
+      cur_lp_->sent.push_back({e->key_.time, e->key_.seq, e->uid_, e->key_.gen, e->dst_});
     route(e);
   }
 
@@ -427,6 +437,7 @@ class Worker final : public Engine {
   // Execution -----------------------------------------------------------------------------------
   bool allowed(Time t) const {
     if (!(t < end_)) return false;
+    if (!bounded_) return true;
     const double g = gvt_;
     if (window_ > 0 && !(t < g + window_) && !(t <= g)) return false;
     if (throttled_ && !(t <= g + lookahead_)) return false;
@@ -437,7 +448,7 @@ class Worker final : public Engine {
   // Publishes where this worker is and reads where the slowest one is (every few events: the
   // hint only steers optimism, correctness never depends on it).
   void refresh_hints() {
-    const double mine = heap_.empty() ? kInf : heap_.top().key.time;
+    const double mine = heap_.empty() ? kInf : heap_.top_time();
     slot_.lvt_hint.store(mine, std::memory_order_relaxed);
     double m = kInf;
     for (const auto& s : sh_.slots) m = std::min(m, s.lvt_hint.load(std::memory_order_relaxed));
@@ -462,7 +473,7 @@ class Worker final : public Engine {
 
   Event* next_event() {
     while (!heap_.empty()) {
-      Event* e = heap_.top().ev;
+      Event* e = heap_.top_event();
       if (e->flags_ & Event::kCancelled) {
         pool_.release(pop_pending());
         continue;
@@ -472,7 +483,7 @@ class Worker final : public Engine {
         pool_.release(pop_pending());
         continue;
       }
-      if (!allowed(e->key_.time)) return nullptr;
+      if (!allowed(heap_.top_time())) return nullptr;
       return pop_pending();
     }
     return nullptr;
@@ -499,7 +510,7 @@ class Worker final : public Engine {
       ++gvt_violations_;  // GVT promised nothing below it would run again
     ActorBase& a = *actors_[e->dst_];
     Lp& lp = *sh_.lp_ptr[a.lp_];
-    ProcessedEntry pe{e, lp.sent.end(), lp.states.end(), lp.out.end(), false};
+    ProcessedEntry pe{e, lp.sent.end(), lp.states.end(), lp.out.end(), 0};
     if (lp.force_ckpt || lp.since_ckpt >= lp.chi) {
       pe.checkpoint = true;
       lp.epoch = lp.processed.end();
@@ -513,7 +524,7 @@ class Worker final : public Engine {
     cur_actor_ = e->dst_;
     ctx_.bind(a, e->key_);
     a.on_event(ctx_, *e);
-    if (setup_.message_log) {
+    if (message_log_) {
       const MessageLogRecord rec{e->dst_, e->type_};
       emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});
     }
@@ -536,7 +547,7 @@ class Worker final : public Engine {
     Index sent_end = lp.sent.end();
     for (Index i = end; i-- > first;) {
       ProcessedEntry& pe = lp.processed[i];
-      for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s]);
+      for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s], pe.ev->dst_);
       sent_end = pe.sent_begin;
       push_pending(pe.ev);
       ++lp.stats.rolled_back;
@@ -568,9 +579,9 @@ class Worker final : public Engine {
     lp.lvt = first > lp.processed.begin() ? lp.processed[first - 1].ev->key_ : lp.freed_key;
   }
 
-  void send_anti(const SentRecord& s) {
+  void send_anti(const SentRecord& s, ActorId src) {
     Event* a = pool_.allocate(0);
-    a->key_ = s.key;
+    a->key_ = EventKey{s.time, s.gen, src, s.seq};
     a->dst_ = s.dst;
     a->uid_ = s.uid;
     a->flags_ = Event::kAnti;
@@ -597,7 +608,7 @@ class Worker final : public Engine {
   }
 
   void cut(std::uint64_t r) {
-    double m = heap_.empty() ? kInf : heap_.top().key.time;
+    double m = heap_.empty() ? kInf : heap_.top_time();
     for (const Event* d : deferred_) m = std::min(m, d->key_.time);
     recv_old_ += recv_new_;
     recv_new_ = 0;
@@ -631,6 +642,7 @@ class Worker final : public Engine {
       seen_round_ = done;
       gvt_ = sh_.gvt.load(std::memory_order_acquire);
       throttled_ = sh_.throttled.load(std::memory_order_relaxed);
+      bounded_ = window_ > 0 || throttled_ || adaptive_;
       fossil_collect(gvt_, done);
       adapt_lead(gvt_);
       if (!(gvt_ < end_) || sh_.fail_round.load(std::memory_order_acquire) <= done)
@@ -743,8 +755,7 @@ class Worker final : public Engine {
       }
     }
     if (!setup_.options.profile_path.empty())
-      h.rows.push_back(
-          {round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top().key.time, wsum});
+      h.rows.push_back({round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top_time(), wsum});
     std::stable_sort(
         h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {
           return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <
@@ -767,15 +778,25 @@ class Worker final : public Engine {
   void commit(Lp& lp, double g, std::uint64_t round, RecordBatch& batch) {
     Index i = lp.commit_idx;
     const Index end = lp.processed.end();
-    while (i < end && lp.processed[i].ev->key_.time < g) {
-      const Event& ev = *lp.processed[i].ev;
-      if (lp.error && lp.error->first == ev.key_) {
-        sh_.fail_committed(ev.key_, lp.error->second, round);
-        return;  // nothing after a failed event commits
+    // Locals: the fingerprint's stores could alias the log's indices, which would otherwise be
+    // reloaded for every event.
+    const ProcessedEntry* const pe = lp.processed.at_ptr(i);
+    const Index n = end - i;
+    Fingerprint& fp = sh_.fp;
+    Index k = 0;
+    if (!lp.error) {
+      for (; k < n && pe[k].ev->key_.time < g; ++k) fp.commit(*pe[k].ev);
+    } else {
+      for (; k < n && pe[k].ev->key_.time < g; ++k) {
+        const Event& ev = *pe[k].ev;
+        if (lp.error->first == ev.key_) {
+          sh_.fail_committed(ev.key_, lp.error->second, round);
+          return;  // nothing after a failed event commits
+        }
+        fp.commit(ev);
       }
-      sh_.fp.commit(ev);
-      ++i;
     }
+    i += k;
     lp.stats.committed += i - lp.commit_idx;
     committed_ += i - lp.commit_idx;
     // Move the committed output into the batch.
@@ -805,7 +826,8 @@ class Worker final : public Engine {
     if (keep == begin) return;
     // Read before the release: a released block may at once be reused by the worker that owns it.
     lp.freed_key = lp.processed[keep - 1].ev->key_;
-    for (Index j = begin; j < keep; ++j) pool_.release(lp.processed[j].ev);
+    const ProcessedEntry* const pe = lp.processed.at_ptr(begin);
+    for (Index j = 0, n = keep - begin; j < n; ++j) pool_.release(pe[j].ev);
     if (keep < end) {
       const ProcessedEntry& k = lp.processed[keep];
       lp.sent.drop_front(k.sent_begin);
@@ -848,6 +870,8 @@ class Worker final : public Engine {
   bool in_init_ = false;
   bool finished_ = false;
   bool throttled_ = false;
+  bool bounded_ = false;  // any bound but end_time on which events may run (allowed())
+  bool message_log_ = false;
   bool adaptive_chi_ = false;
   bool adaptive_ = false;
   double slowest_ = -kInf;  // slowest worker's hint
