@@ -369,7 +369,9 @@ TEST(EventPool, SizeClassesAlignmentAndAccounting) {
   for (std::size_t p = 0; p < 100000; p += 37) {  // the smallest class that fits, 16-aligned
     const int c = EventPool::class_of(p);
     EXPECT_GE(EventPool::block_bytes(c), sizeof(Event) + p);
-    if (c > 0) EXPECT_LT(EventPool::block_bytes(c - 1), sizeof(Event) + p);
+    if (c > 0) {
+      EXPECT_LT(EventPool::block_bytes(c - 1), sizeof(Event) + p);
+    }
     EXPECT_EQ(EventPool::block_bytes(c) % uavwarp::kPayloadAlign, 0u);
   }
   EventPool pool;

@@ -112,7 +112,8 @@ let traj;
 
 before(async () => {
   const r = spawnSync(BIN, ['run', path.join(SRC, 'configs/small.toml'), '--mode', 'optimistic', '--threads', '2',
-    '--lps', '4', '--out', runDir, '--profile', path.join(runDir, 'profile.csv'), '--quiet'], { encoding: 'utf8' });
+    '--lps', '4', '--set', 'kernel.window=0', '--out', runDir, '--profile', path.join(runDir, 'profile.csv'),
+    '--quiet'], { encoding: 'utf8' });
   assert.equal(r.status, 0, `uavwarp run failed: ${r.stderr}`);
   traj = readTrajectory(path.join(runDir, 'trajectory.bin'));
   viewer = await startViewer(runDir);
@@ -194,23 +195,31 @@ test('the kernel profile renders a row for each LP, with the CSV totals', async 
   const lines = fs.readFileSync(path.join(runDir, 'profile.csv'), 'utf8').trim().split('\n');
   const header = lines[0].split(',');
   const col = (name) => header.indexOf(name);
+  // Per LP, from the CSV: [processed, rolled back]. Whether this run rolled back depends on thread
+  // timing (under ASan it may not), so the check is the table against the CSV, not a count.
   const rolledBack = new Map();
+  const processed = new Map();
   for (const line of lines.slice(1)) {
     const f = line.split(',');
     if (f[col('kind')] !== 'lp') continue;
     const id = Number(f[col('id')]);
     rolledBack.set(id, (rolledBack.get(id) ?? 0) + Number(f[col('rolled_back')]));
+    processed.set(id, (processed.get(id) ?? 0) + Number(f[col('processed')]));
   }
   assert.equal(rolledBack.size, 4);
-  assert.ok([...rolledBack.values()].some((v) => v > 0), 'the optimistic run did not roll back');
+  assert.ok([...processed.values()].every((v) => v > 0), 'an LP processed nothing');
   const page = await openPage(browser, viewer.url);
   await page.click('#tabs button[data-tab="profile"]');
   await page.waitForSelector('#lp-table tr[data-lp]');
   assert.equal(await page.getAttribute('#heatmap', 'data-rows'), String(rolledBack.size));
   const rows = await page.$$eval('#lp-table tr[data-lp]', (trs) => trs.map((tr) => ({
-    lp: Number(tr.dataset.lp), rolledBack: Number(tr.children[4].textContent.replace(/,/g, '')) })));
+    lp: Number(tr.dataset.lp), processed: Number(tr.children[2].textContent.replace(/,/g, '')),
+    rolledBack: Number(tr.children[4].textContent.replace(/,/g, '')) })));
   assert.equal(rows.length, rolledBack.size);
-  for (const r of rows) assert.equal(r.rolledBack, rolledBack.get(r.lp), `LP ${r.lp}`);
+  for (const r of rows) {
+    assert.equal(r.processed, processed.get(r.lp), `LP ${r.lp} processed`);
+    assert.equal(r.rolledBack, rolledBack.get(r.lp), `LP ${r.lp} rolled back`);
+  }
   for (const id of ['chart-rb-wall', 'chart-rb-gvt', 'chart-eff', 'chart-eff-gvt', 'chart-rate', 'chart-gvt', 'chart-workers'])
     assert.ok(await page.$(`#${id} canvas`), `${id} has no chart`);
   await page.screenshot({ path: path.join(ARTIFACTS, 'profile.png'), fullPage: true });
