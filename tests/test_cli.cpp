@@ -248,6 +248,19 @@ TEST_F(CliTest, TinyRunWritesStats) {
   EXPECT_EQ(read_file(path("out/nested/stats.json")), json);
 }
 
+// The README's main job writes --stats-json into the --out directory it creates: the order of
+// creation must allow that (and the same file is written once).
+TEST_F(CliTest, StatsJsonInsideANewOutDirectory) {
+  const Result r = run({"run", p("tiny.toml"), "--out", p("fresh/run"), "--stats-json",
+                        p("fresh/run/stats.json"), "--quiet"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(json_value(read_file(path("fresh/run/stats.json")), "fingerprint").empty());
+  const Result r2 = run({"run", p("tiny.toml"), "--out", p("fresh2"), "--stats-json",
+                         p("fresh2/kernel.json"), "--quiet"});
+  ASSERT_EQ(r2.code, 0) << r2.err;
+  EXPECT_EQ(read_file(path("fresh2/kernel.json")), read_file(path("fresh2/stats.json")));
+}
+
 TEST_F(CliTest, SummaryOnStdoutUnlessQuiet) {
   const Result r = run({"run", p("tiny.toml"), "--stats-json", p("s.json")});
   ASSERT_EQ(r.code, 0) << r.err;

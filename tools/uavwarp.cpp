@@ -3,6 +3,7 @@
 // Exit status: 0 ok, 1 an output could not be written, 2 bad usage or configuration,
 // 3 the run failed (model error, mode not available). Nothing is created on disk until the
 // whole configuration has been read and checked.
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -190,6 +191,21 @@ class PendingFile {
   std::FILE* f_ = nullptr;
 };
 
+std::filesystem::path normal(const std::string& p) {
+  return std::filesystem::absolute(p).lexically_normal();
+}
+
+// Whether path lies somewhere below dir (by name: neither needs to exist yet).
+bool inside(const std::string& dir, const std::string& path) {
+  const auto d = normal(dir), f = normal(path);
+  const auto [end, _] = std::mismatch(d.begin(), d.end(), f.begin(), f.end());
+  return end == d.end() && f != d;
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+  return normal(a) == normal(b);
+}
+
 void make_out_dir(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -220,11 +236,19 @@ int run(const Args& a) {
 
   std::vector<std::unique_ptr<PendingFile>> stats_files;
   try {
-    // The lone file first: if the directory then fails, the file is removed and nothing is left.
-    if (!a.stats_json.empty()) stats_files.push_back(std::make_unique<PendingFile>(a.stats_json));
+    // A --stats-json outside the output directory first: if the directory then fails, the file
+    // is removed and nothing is left. One inside it (e.g. OUT/stats.json) can only be created once
+    // the directory exists.
+    const bool in_out =
+        !a.stats_json.empty() && !a.out_dir.empty() && inside(a.out_dir, a.stats_json);
+    if (!a.stats_json.empty() && !in_out)
+      stats_files.push_back(std::make_unique<PendingFile>(a.stats_json));
     if (!a.out_dir.empty()) {
       make_out_dir(a.out_dir);
-      stats_files.push_back(std::make_unique<PendingFile>(a.out_dir + "/stats.json"));
+      const std::string own = a.out_dir + "/stats.json";
+      stats_files.push_back(std::make_unique<PendingFile>(own));
+      if (in_out && !same_file(a.stats_json, own))
+        stats_files.push_back(std::make_unique<PendingFile>(a.stats_json));
     }
     c.model->open_outputs(a.out_dir);
   } catch (const OutputError&) {
