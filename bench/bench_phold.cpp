@@ -5,12 +5,9 @@
 // Every repetition runs in a forked child, for two reasons: peak RSS (getrusage's high-water mark,
 // which never goes down in a process) is then that run's own, and a run that crashes or hangs
 // (--timeout) becomes a FAILED row instead of ending the whole bench.
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cinttypes>
-#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -18,12 +15,16 @@
 #include <string>
 #include <vector>
 
+#include "driver.hpp"
 #include "phold/phold.hpp"
 #include "uavwarp/run.hpp"
 
 namespace {
 
 using namespace uavwarp;
+using bench::median;
+using bench::parse_modes;
+using bench::parse_uints;
 
 struct Load {
   std::string name;
@@ -92,38 +93,6 @@ struct Row {
   std::exit(2);
 }
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  for (std::size_t at = 0; at <= s.size();) {
-    const std::size_t comma = std::min(s.find(',', at), s.size());
-    out.push_back(s.substr(at, comma - at));
-    at = comma + 1;
-  }
-  return out;
-}
-
-std::vector<unsigned> parse_uints(const std::string& s) {
-  std::vector<unsigned> out;
-  for (const std::string& w : split(s)) {
-    char* end = nullptr;
-    const unsigned long v = std::strtoul(w.c_str(), &end, 10);
-    if (w.empty() || *end != '\0') usage("not a list of integers: " + s);
-    out.push_back(static_cast<unsigned>(v));
-  }
-  return out;
-}
-
-std::vector<Mode> parse_modes(const std::string& s) {
-  std::vector<Mode> out;
-  for (const std::string& w : split(s)) {
-    const std::size_t before = out.size();
-    for (Mode m : {Mode::sequential, Mode::lockstep, Mode::optimistic})
-      if (w == to_string(m)) out.push_back(m);
-    if (out.size() == before) usage("unknown mode: " + w);
-  }
-  return out;
-}
-
 Load find_load(const std::string& name) {
   for (const Load& l : all_loads())
     if (l.name == name) return l;
@@ -145,21 +114,21 @@ Options parse(int argc, char** argv) {
     if (a == "--load")
       loads.push_back(value());
     else if (a == "--threads")
-      o.threads = parse_uints(value());
+      o.threads = parse_uints(value(), usage);
     else if (a == "--lps")
-      o.lps = parse_uints(value());
+      o.lps = parse_uints(value(), usage);
     else if (a == "--chi")
-      o.chi = parse_uints(value());
+      o.chi = parse_uints(value(), usage);
     else if (a == "--modes")
-      o.modes = parse_modes(value());
+      o.modes = parse_modes(value(), usage);
     else if (a == "--reps")
-      reps = static_cast<int>(parse_uints(value()).at(0));
+      reps = static_cast<int>(parse_uints(value(), usage).at(0));
     else if (a == "--end-time")
       end_time = std::strtod(value().c_str(), nullptr);
     else if (a == "--csv")
       o.csv = value();
     else if (a == "--timeout")
-      o.timeout = parse_uints(value()).at(0);
+      o.timeout = parse_uints(value(), usage).at(0);
     else if (a == "--quick")
       quick = true;
     else
@@ -177,61 +146,23 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
-// Runs one repetition in a child process and returns what it reported.
+// Runs one repetition in a child process (a fresh model each time) and returns what it reported.
 Sample run_once(const phold::Params& params, const RunOptions& opt, unsigned timeout) {
-  int fd[2];
-  std::fflush(nullptr);  // the child must not inherit unflushed output
-  if (pipe(fd) != 0) std::perror("pipe"), std::exit(1);
-  const pid_t pid = fork();
-  if (pid < 0) std::perror("fork"), std::exit(1);
-  Sample s;
-  if (pid == 0) {
-    close(fd[0]);
-    if (timeout > 0) alarm(timeout);
-    try {
-      phold::PholdModel model(params);  // fresh model per repetition
-      const RunStats st = run(model, opt);
-      s = {true,
-           st.threads,
-           st.lps,
-           st.events_committed,
-           st.rollbacks,
-           st.fingerprint,
-           st.gvt_violations,
-           st.committed_events_per_second,
-           st.wall_seconds,
-           st.efficiency,
-           st.peak_rss_mb};
-    } catch (const std::exception& e) {
-      std::snprintf(s.error, sizeof s.error, "%s", e.what());
-    }
-    [[maybe_unused]] auto n = write(fd[1], &s, sizeof s);
-    _exit(0);
-  }
-  close(fd[1]);
-  std::size_t got = 0;
-  for (ssize_t n;
-       got < sizeof s && (n = read(fd[0], reinterpret_cast<char*>(&s) + got, sizeof s - got)) > 0;)
-    got += static_cast<std::size_t>(n);
-  close(fd[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (got == sizeof s) return s;
-  s = Sample{};
-  const int sig = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
-  if (sig == SIGALRM)
-    std::snprintf(s.error, sizeof s.error, "timed out after %u s", timeout);
-  else if (sig != 0)
-    std::snprintf(s.error, sizeof s.error, "crashed: %s", strsignal(sig));
-  else
-    std::snprintf(s.error, sizeof s.error, "exited with status %d", WEXITSTATUS(status));
-  return s;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  return bench::run_in_child<Sample>(timeout, [&](Sample& s) {
+    phold::PholdModel model(params);
+    const RunStats st = run(model, opt);
+    s = {true,
+         st.threads,
+         st.lps,
+         st.events_committed,
+         st.rollbacks,
+         st.fingerprint,
+         st.gvt_violations,
+         st.committed_events_per_second,
+         st.wall_seconds,
+         st.efficiency,
+         st.peak_rss_mb};
+  });
 }
 
 // Runs R repetitions of one configuration; the first failure ends it (the rest would fail too).

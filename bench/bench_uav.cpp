@@ -13,13 +13,10 @@
 //
 // Every repetition runs in a forked child, as in bench_phold: peak RSS is then that run's own,
 // and a crash or a --timeout becomes a FAILED row instead of ending the bench.
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cinttypes>
-#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -30,6 +27,7 @@
 #include <utility>
 #include <vector>
 
+#include "driver.hpp"
 #include "registry.hpp"
 #include "uav/uav_model.hpp"
 #include "uavwarp/config.hpp"
@@ -39,6 +37,9 @@
 namespace {
 
 using namespace uavwarp;
+using bench::median;
+using bench::parse_modes;
+using bench::parse_uints;
 
 using Overrides = std::vector<std::pair<std::string, std::string>>;  // (assignment, origin)
 
@@ -99,38 +100,6 @@ struct Row {
   std::exit(2);
 }
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  for (std::size_t at = 0; at <= s.size();) {
-    const std::size_t comma = std::min(s.find(',', at), s.size());
-    out.push_back(s.substr(at, comma - at));
-    at = comma + 1;
-  }
-  return out;
-}
-
-std::vector<unsigned> parse_uints(const std::string& s) {
-  std::vector<unsigned> out;
-  for (const std::string& w : split(s)) {
-    char* end = nullptr;
-    const unsigned long v = std::strtoul(w.c_str(), &end, 10);
-    if (w.empty() || *end != '\0') usage("not a list of integers: " + s);
-    out.push_back(static_cast<unsigned>(v));
-  }
-  return out;
-}
-
-std::vector<Mode> parse_modes(const std::string& s) {
-  std::vector<Mode> out;
-  for (const std::string& w : split(s)) {
-    const std::size_t before = out.size();
-    for (Mode m : {Mode::sequential, Mode::lockstep, Mode::optimistic})
-      if (w == to_string(m)) out.push_back(m);
-    if (out.size() == before) usage("unknown mode: " + w);
-  }
-  return out;
-}
-
 // The source tree's configs/, found from this file's own path (the bench runs from anywhere).
 std::string default_configs() {
   return (std::filesystem::path(__FILE__).parent_path().parent_path() / "configs").string();
@@ -156,13 +125,13 @@ Options parse(int argc, char** argv) {
     else if (a == "--configs")
       o.configs = value();
     else if (a == "--threads")
-      o.threads = parse_uints(value());
+      o.threads = parse_uints(value(), usage);
     else if (a == "--lps")
-      o.lps = parse_uints(value()), lps_given = true;
+      o.lps = parse_uints(value(), usage), lps_given = true;
     else if (a == "--modes")
-      o.modes = parse_modes(value());
+      o.modes = parse_modes(value(), usage);
     else if (a == "--reps")
-      reps = static_cast<int>(parse_uints(value()).at(0));
+      reps = static_cast<int>(parse_uints(value(), usage).at(0));
     else if (a == "--end-time")
       o.end_time = std::strtod(value().c_str(), nullptr);
     else if (a == "--set")
@@ -170,7 +139,7 @@ Options parse(int argc, char** argv) {
     else if (a == "--csv")
       o.csv = value();
     else if (a == "--timeout")
-      o.timeout = parse_uints(value()).at(0);
+      o.timeout = parse_uints(value(), usage).at(0);
     else if (a == "--quick")
       quick = true;
     else
@@ -252,53 +221,7 @@ void child_work(const std::string& path, const Overrides& ov, bool twin, Sample&
 
 // Runs one job in a child process and returns what it reported.
 Sample run_once(const std::string& path, const Overrides& ov, bool twin, unsigned timeout) {
-  int fd[2];
-  std::fflush(nullptr);  // the child must not inherit unflushed output
-  if (pipe(fd) != 0) std::perror("pipe"), std::exit(1);
-  const pid_t pid = fork();
-  if (pid < 0) std::perror("fork"), std::exit(1);
-  Sample s;
-  if (pid == 0) {
-    close(fd[0]);
-    if (timeout > 0) alarm(timeout);
-    try {
-      child_work(path, ov, twin, s);
-    } catch (const std::exception& e) {
-      s.ok = false;
-      std::snprintf(s.error, sizeof s.error, "%s", e.what());
-    }
-    for (std::size_t put = 0; put < sizeof s;) {
-      const ssize_t n = write(fd[1], reinterpret_cast<const char*>(&s) + put, sizeof s - put);
-      if (n <= 0) break;
-      put += static_cast<std::size_t>(n);
-    }
-    _exit(0);
-  }
-  close(fd[1]);
-  std::size_t got = 0;
-  for (ssize_t n;
-       got < sizeof s && (n = read(fd[0], reinterpret_cast<char*>(&s) + got, sizeof s - got)) > 0;)
-    got += static_cast<std::size_t>(n);
-  close(fd[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (got == sizeof s) return s;
-  s = Sample{};
-  const int sig = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
-  if (sig == SIGALRM)
-    std::snprintf(s.error, sizeof s.error, "timed out after %u s", timeout);
-  else if (sig != 0)
-    std::snprintf(s.error, sizeof s.error, "crashed: %s", strsignal(sig));
-  else
-    std::snprintf(s.error, sizeof s.error, "exited with status %d", WEXITSTATUS(status));
-  return s;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  return bench::run_in_child<Sample>(timeout, [&](Sample& s) { child_work(path, ov, twin, s); });
 }
 
 // Runs R repetitions of one configuration; the first failure ends it (the rest would fail too).
