@@ -81,14 +81,18 @@ function setupControls(replay) {
     else if (e.key === 'ArrowRight') replay.step(1);
     else if (e.key === ' ') { e.preventDefault(); replay.playing ? replay.pause() : replay.play(); }
   });
+  // Reads each control into replay.layers now (the first setTime draws with them) and redraws on
+  // every later change.
   const layer = (id, key, prop = 'checked') => {
     const el = document.getElementById(id);
-    const apply = () => {
+    const read = () => {
       replay.layers[key] = prop === 'checked' ? el.checked : Math.max(0, Number(el.value) || 0);
-      replay.ensure(replay.k).then(() => replay.draw());
     };
-    el.addEventListener(prop === 'checked' ? 'change' : 'input', apply);
-    apply();
+    el.addEventListener(prop === 'checked' ? 'change' : 'input', () => {
+      read();
+      replay.ensure(replay.k).then(() => replay.draw());
+    });
+    read();
   };
   layer('show-trails', 'trails');
   layer('trail-length', 'trailSeconds', 'value');

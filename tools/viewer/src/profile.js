@@ -5,7 +5,9 @@ import { cards, colour, escapeHtml, lineChart, num, table } from './charts.js';
 
 // Time buckets for the charts and the heat-map columns: about twenty GVT rounds each, so a bucket
 // is never empty by accident, at most 150.
-let BUCKETS = 150;
+function bucketCount(rows) {
+  return Math.max(20, Math.min(150, Math.floor(new Set(rows.map((r) => r.round)).size / 20)));
+}
 
 export function summarizeProfile(rows) {
   const lps = new Map();
@@ -32,8 +34,7 @@ export function summarizeProfile(rows) {
 }
 
 // Sums the LP rows into buckets of `by` (wall_s or gvt); rows with a non-finite key are dropped.
-function bucketize(rows, by, max, select = (r) => r.kind === 'lp') {
-  const n = BUCKETS;
+function bucketize(rows, n, by, max, select = (r) => r.kind === 'lp') {
   const width = max > 0 ? max / n : 1;
   const b = { x: [], processed: new Array(n).fill(0), committed: new Array(n).fill(0), rolled_back: new Array(n).fill(0), rollbacks: new Array(n).fill(0) };
   for (let i = 0; i < n; i++) b.x.push((i + 0.5) * width);
@@ -53,7 +54,7 @@ export class ProfileView {
   constructor(rows) {
     this.rows = rows;
     this.summary = summarizeProfile(rows);
-    BUCKETS = Math.max(20, Math.min(150, Math.floor(new Set(rows.map((r) => r.round)).size / 20)));
+    this.buckets = bucketCount(rows);
   }
 
   render() {
@@ -68,12 +69,12 @@ export class ProfileView {
       ['wall time', `${wallMax.toFixed(2)} s`],
     ]);
 
-    const w = bucketize(this.rows, 'wall_s', wallMax);
+    const w = bucketize(this.rows, this.buckets, 'wall_s', wallMax);
     lineChart(document.getElementById('chart-rb-wall'), {
       title: 'Rollbacks over wall time', xLabel: 'wall time (s)', yLabel: `per ${fmtWidth(w.width)} s`, x: w.x,
       series: [{ label: 'events rolled back', values: w.rolled_back }, { label: 'rollbacks', values: w.rollbacks }],
     });
-    const g = bucketize(this.rows, 'gvt', gvtMax);
+    const g = bucketize(this.rows, this.buckets, 'gvt', gvtMax);
     lineChart(document.getElementById('chart-rb-gvt'), {
       title: 'Rollbacks over GVT (virtual time)', xLabel: 'GVT (s of virtual time)', yLabel: `per ${fmtWidth(g.width)} s`, x: g.x,
       series: [{ label: 'events rolled back', values: g.rolled_back }, { label: 'rollbacks', values: g.rollbacks }],
@@ -115,7 +116,7 @@ export class ProfileView {
     lineChart(document.getElementById('chart-workers'), {
       title: 'Events rolled back per worker', xLabel: 'wall time (s)', yLabel: `per ${fmtWidth(w.width)} s`, x: w.x,
       series: workers.map((wk, i) => ({ label: `worker ${wk.id}`, colour: colour(i),
-        values: bucketize(this.rows, 'wall_s', wallMax, (r) => r.kind === 'worker' && r.id === wk.id).rolled_back })),
+        values: bucketize(this.rows, this.buckets, 'wall_s', wallMax, (r) => r.kind === 'worker' && r.id === wk.id).rolled_back })),
     });
     this.heatmap(lps, wallMax);
     const lpTable = document.getElementById('lp-table');
@@ -130,7 +131,7 @@ export class ProfileView {
     const canvas = document.getElementById('heatmap');
     const tip = document.getElementById('heatmap-tip');
     const index = new Map(lps.map((s, i) => [s.id, i]));
-    const cols = BUCKETS;
+    const cols = this.buckets;
     const grid = lps.map(() => new Float64Array(cols));
     const width = wallMax > 0 ? wallMax / cols : 1;
     for (const r of this.rows) {

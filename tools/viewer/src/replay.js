@@ -323,14 +323,17 @@ export class Replay {
     return list ? list.find((d) => d.id === this.selected.id) : null;
   }
 
-  // The nearest drawn object within 10 px of a screen point; UAVs win ties with what they cover.
+  // The nearest drawn object within 10 px of a screen point (an obstacle counts from its drawn
+  // edge). A target or obstacle must be 0.5 px nearer than the best so far, so a UAV drawn on
+  // top of one wins the click.
   pick(sx, sy) {
+    const margin = { uavs: 0, targets: 0.5, obstacles: 0.5 };
     let best = null;
     let bestD = 10;
     for (const kind of ['uavs', 'targets', 'obstacles'])
       for (const d of this.drawn[kind]) {
         const dist = Math.hypot(d.sx - sx, d.sy - sy) - (kind === 'obstacles' ? Math.max(0, d.r - 6) : 0);
-        if (dist < bestD - (kind === 'uavs' ? 0 : 0.5)) {
+        if (dist < bestD - margin[kind]) {
           bestD = dist;
           best = { kind, id: d.id };
         }
