@@ -1,15 +1,17 @@
-// What the concurrency primitives cost: the inter-worker inbox (intrusive MPSC) against a
-// Boost.Fiber buffered channel, and the lock-step barrier (Boost.Fiber) against std::barrier.
+// What the concurrency primitives cost: the inter-worker inbox (an SPSC ring per worker pair,
+// batches of 32 as the workers send them) against a Boost.Fiber buffered channel, and the
+// lock-step barrier (Boost.Fiber) against std::barrier.
 // These figures back the choices written down in kernel/README.md.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <barrier>
 #include <boost/fiber/barrier.hpp>
 #include <boost/fiber/buffered_channel.hpp>
 #include <thread>
 #include <vector>
 
-#include "mpsc_queue.hpp"
+#include "spsc_ring.hpp"
 
 namespace {
 
@@ -18,21 +20,30 @@ using uavwarp::Event;
 constexpr int kMessages = 1 << 16;
 
 // One producer thread sends kMessages events; the benchmark thread receives them all.
-void BM_MpscInbox(benchmark::State& state) {
+void BM_RingInbox(benchmark::State& state) {
   std::vector<Event> events(kMessages);
   for (auto _ : state) {
-    uavwarp::detail::MpscQueue q;
+    uavwarp::detail::SpscRing ring;
     std::jthread producer([&] {
-      for (auto& e : events) q.push(&e);
+      for (int i = 0; i < kMessages;) {
+        const int end = std::min(i + 32, kMessages);
+        for (; i < end;) {
+          if (ring.push(&events[static_cast<std::size_t>(i)]))
+            ++i;
+          else
+            break;  // full: publish what is staged and retry
+        }
+        ring.publish();
+      }
     });
     int received = 0;
-    while (received < kMessages)
-      if (q.pop() != nullptr) ++received;
+    Event* batch[32];
+    while (received < kMessages) received += static_cast<int>(ring.pop(batch, 32));
     benchmark::DoNotOptimize(received);
   }
   state.SetItemsProcessed(state.iterations() * kMessages);
 }
-BENCHMARK(BM_MpscInbox)->UseRealTime();
+BENCHMARK(BM_RingInbox)->UseRealTime();
 
 void BM_FiberChannel(benchmark::State& state) {
   std::vector<Event> events(kMessages);

@@ -165,30 +165,51 @@ Sample run_once(const phold::Params& params, const RunOptions& opt, unsigned tim
   });
 }
 
-// Runs R repetitions of one configuration; the first failure ends it (the rest would fail too).
-Row measure(const Load& load, const RunOptions& opt, const Options& o) {
-  Row r;
+// The repetitions of one configuration so far. Repetitions of all the configurations of a load
+// are interleaved (rep 1 of each, then rep 2 of each, ...), so that a machine whose speed drifts
+// slows every configuration alike instead of whichever ran during the slow spell; ratios are then
+// the median of per-repetition ratios against the sequential run of the same round.
+struct Series {
+  Row row;
+  RunOptions opt;
+  bool failed = false;
+  std::vector<double> evps, wall, eff, rb;
+};
+
+Series start_series(const Load& load, const RunOptions& opt) {
+  Series s;
+  Row& r = s.row;
   r.load = load.name, r.mode = to_string(opt.mode);
   r.threads = opt.threads, r.lps = r.lps_asked = opt.lps;  // effective values once a rep ran
-  const unsigned chi = opt.checkpoint_interval;
-  if (opt.mode == Mode::optimistic) r.chi = chi ? std::to_string(chi) : "auto";
-  std::vector<double> evps, wall, eff, rb;
-  for (int i = 0; i < o.reps; ++i) {
-    const Sample s = run_once(load.params, opt, o.timeout);
-    if (!s.ok) {
-      r.note = s.error, r.committed = 0;
-      return r;
-    }
-    if (i > 0 && s.fingerprint != r.fingerprint) r.note += "fingerprint differs between reps; ";
-    if (s.gvt_violations > 0) r.note += "gvt_violations " + std::to_string(s.gvt_violations) + "; ";
-    r.threads = s.threads, r.lps = s.lps, r.committed = s.committed, r.fingerprint = s.fingerprint;
-    evps.push_back(s.evps), wall.push_back(s.wall), eff.push_back(s.efficiency);
-    rb.push_back(static_cast<double>(s.rollbacks));
-    r.rss_mb = std::max(r.rss_mb, s.rss_mb);  // a peak: the worst repetition's
+  if (opt.mode == Mode::optimistic)
+    r.chi = opt.checkpoint_interval ? std::to_string(opt.checkpoint_interval) : "auto";
+  s.opt = opt;
+  return s;
+}
+
+// Runs one more repetition; the first failure ends the series (the rest would fail too).
+void run_rep(Series& se, const Load& load, const Options& o) {
+  if (se.failed) return;
+  Row& r = se.row;
+  const Sample s = run_once(load.params, se.opt, o.timeout);
+  if (!s.ok) {
+    r.note = s.error, r.committed = 0, se.failed = true;
+    return;
   }
-  r.evps = median(evps), r.wall = median(wall);
-  r.efficiency = median(eff), r.rollbacks = median(rb);
-  return r;
+  if (!se.evps.empty() && s.fingerprint != r.fingerprint)
+    r.note += "fingerprint differs between reps; ";
+  if (s.gvt_violations > 0) r.note += "gvt_violations " + std::to_string(s.gvt_violations) + "; ";
+  r.threads = s.threads, r.lps = s.lps, r.committed = s.committed, r.fingerprint = s.fingerprint;
+  se.evps.push_back(s.evps), se.wall.push_back(s.wall), se.eff.push_back(s.efficiency);
+  se.rb.push_back(static_cast<double>(s.rollbacks));
+  r.rss_mb = std::max(r.rss_mb, s.rss_mb);  // a peak: the worst repetition's
+}
+
+void finish_series(Series& se) {
+  Row& r = se.row;
+  if (se.failed) return;
+  r.evps = median(se.evps), r.wall = median(se.wall);
+  r.efficiency = median(se.eff), r.rollbacks = median(se.rb);
 }
 
 // One row on stdout, and in the CSV file if there is one.
@@ -232,18 +253,16 @@ void print_scaling(const std::vector<Row>& rows, const std::vector<unsigned>& th
   std::printf("\n");
 }
 
-// Sequential first: every other row of the load is a ratio to it (and a fingerprint check
-// against it: every mode must commit exactly the sequential run's events).
+// Every configuration of one load, repetitions interleaved. Every other row is a ratio to the
+// sequential run (and a fingerprint check against it: every mode must commit exactly the
+// sequential run's events).
 void bench_load(const Load& load, const Options& o, std::FILE* csv, std::vector<Row>& scaled) {
   auto wants = [&](Mode m) { return std::count(o.modes.begin(), o.modes.end(), m) > 0; };
   RunOptions base;
   base.end_time = load.end_time;
-  std::optional<Row> seq;
-  if (wants(Mode::sequential)) {
-    seq = measure(load, base, o);
-    report(*seq, csv, o.reps);
-    if (seq->committed == 0) seq.reset();
-  }
+  std::vector<Series> series;
+  const bool with_seq = wants(Mode::sequential);
+  if (with_seq) series.push_back(start_series(load, base));
   for (Mode mode : {Mode::lockstep, Mode::optimistic}) {
     if (!wants(mode)) continue;
     if (mode == Mode::lockstep && load.params.lookahead == 0.0) {
@@ -258,14 +277,24 @@ void bench_load(const Load& load, const Options& o, std::FILE* csv, std::vector<
         for (unsigned t : o.threads) {
           RunOptions opt = base;
           opt.mode = mode, opt.threads = t, opt.lps = lps, opt.checkpoint_interval = chi;
-          Row r = measure(load, opt, o);
-          if (seq && r.committed > 0) {
-            r.ratio = r.evps / seq->evps, r.mem_ratio = r.rss_mb / seq->rss_mb;
-            if (r.fingerprint != seq->fingerprint) r.note += "FINGERPRINT DIFFERS FROM SEQUENTIAL";
-          }
-          report(r, csv, o.reps);
-          scaled.push_back(r);
+          series.push_back(start_series(load, opt));
         }
+  }
+  for (int i = 0; i < o.reps; ++i)
+    for (Series& se : series) run_rep(se, load, o);
+  for (Series& se : series) finish_series(se);
+  const Series* seq = with_seq && !series.front().failed ? &series.front() : nullptr;
+  for (std::size_t k = 0; k < series.size(); ++k) {
+    Series& se = series[k];
+    Row& r = se.row;
+    if (k > 0 && seq && r.committed > 0) {
+      std::vector<double> paired;
+      for (std::size_t i = 0; i < se.evps.size(); ++i) paired.push_back(se.evps[i] / seq->evps[i]);
+      r.ratio = median(paired), r.mem_ratio = r.rss_mb / seq->row.rss_mb;
+      if (r.fingerprint != seq->row.fingerprint) r.note += "FINGERPRINT DIFFERS FROM SEQUENTIAL";
+    }
+    report(r, csv, o.reps);
+    if (k > 0 || !with_seq) scaled.push_back(r);
   }
 }
 

@@ -1,4 +1,4 @@
-// The kernel's building blocks: event order, pending set, event pool, logs, uid sets, state
+// The kernel's building blocks: event order, pending set, event pool, logs, state
 // saving, message digests, partitioners, RNG, PHOLD on hand-computed cases, fingerprint
 // stability and committed-only output.
 #include <gtest/gtest.h>
@@ -24,7 +24,6 @@
 #include "uavwarp/partition.hpp"
 #include "uavwarp/rng.hpp"
 #include "uavwarp/state.hpp"
-#include "uid_set.hpp"
 
 namespace uwtest {
 namespace {
@@ -32,7 +31,6 @@ namespace {
 using uavwarp::detail::EventPool;
 using uavwarp::detail::Log;
 using uavwarp::detail::PendingSet;
-using uavwarp::detail::UidSet;
 
 auto as_tuple(const EventKey& k) {
   return std::make_tuple(k.time, k.gen, k.src, k.seq);
@@ -266,29 +264,51 @@ TEST(EventPool, FreedBlockIsHandedOutNextLifo) {
   EXPECT_EQ(pool.in_use(), 0);
 }
 
-TEST(EventPool, ForeignReleaseGoesBackToTheOwner) {
-  // A block bigger than a shared slab gets a slab of its own: one block, so the owner's free list
-  // is empty until the block comes back.
-  constexpr std::size_t kBig = 70000;
-  EventPool owner, other;
-  Event* e = owner.allocate(kBig);
-  const std::size_t reserved = owner.reserved_bytes();
+TEST(EventPool, ABlockFreedByAnotherPoolIsReusedThere) {
+  EventPool::Depot depot;
+  EventPool carver(&depot), other(&depot);
+  Event* e = carver.allocate(8);
+  other.release(e);  // the releasing worker has it in cache: it stays there
+  EXPECT_EQ(other.allocate(8), e);
+  EXPECT_EQ(other.reserved_bytes(), 0u);  // no slab of its own was needed
   other.release(e);
-  EXPECT_EQ(other.reserved_bytes(), 0u);
-  EXPECT_EQ(owner.allocate(kBig), e);  // taken back from the return stack, no new slab
-  EXPECT_EQ(owner.reserved_bytes(), reserved);
-  // The releasing pool does not hand it out either.
-  Event* mine = other.allocate(kBig);
-  EXPECT_NE(mine, e);
-  other.release(mine);
-  owner.release(e);
-  EXPECT_EQ(owner.in_use() + other.in_use(), 0);
+  EXPECT_EQ(carver.in_use() + other.in_use(), 0);
 }
 
-// One-way traffic (one pool allocates, the other frees) must not grow memory: before blocks went
-// back to their owner, the allocating pool carved a new slab every 1,000 events.
+TEST(EventPool, SurplusGoesThroughTheDepotToAPoolThatRunsDry) {
+  EventPool::Depot depot;
+  EventPool producer(&depot), consumer(&depot);
+  const int cls = EventPool::class_of(8);
+  const std::size_t bound = EventPool::surplus_bound(cls);
+  std::vector<Event*> blocks;
+  for (std::size_t i = 0; i <= bound; ++i) blocks.push_back(producer.allocate(8));
+  const std::size_t reserved = producer.reserved_bytes();
+  for (Event* b : blocks) consumer.release(b);
+  // Past the bound the consumer gave half of its free blocks away.
+  EXPECT_LE(consumer.free_blocks(cls), bound);
+  EXPECT_GE(consumer.free_blocks(cls), bound / 2);
+  // The producer's own free list is what remains of its last slab; once that is used up, it
+  // takes the depot's chain instead of carving a slab.
+  const std::size_t own = producer.free_blocks(cls);
+  for (std::size_t i = 0; i < own; ++i) blocks.push_back(producer.allocate(8));
+  EXPECT_EQ(producer.free_blocks(cls), 0u);
+  Event* from_depot = producer.allocate(8);
+  EXPECT_EQ(producer.reserved_bytes(), reserved);
+  EXPECT_GE(producer.free_blocks(cls), bound / 2 - 1);
+  // Every block handed out is distinct, and the accounting still adds up.
+  blocks.erase(blocks.begin(), blocks.begin() + static_cast<std::ptrdiff_t>(bound + 1));
+  blocks.push_back(from_depot);
+  std::sort(blocks.begin(), blocks.end());
+  EXPECT_EQ(std::adjacent_find(blocks.begin(), blocks.end()), blocks.end());
+  for (Event* b : blocks) producer.release(b);
+  EXPECT_EQ(producer.in_use() + consumer.in_use(), 0);
+}
+
+// One-way traffic (one pool allocates, the other frees) must not grow memory: without the depot,
+// the allocating pool would carve a new slab every 680 events.
 TEST(EventPool, OneWayTrafficBetweenThreadsStaysBounded) {
-  EventPool producer_pool, consumer_pool;
+  EventPool::Depot depot;
+  EventPool producer_pool(&depot), consumer_pool(&depot);
   constexpr int kEvents = 400'000;
   std::vector<Event*> handoff, back;  // producer -> consumer, consumer -> producer
   std::mutex m;
@@ -347,9 +367,15 @@ TEST(EventPool, OneWayTrafficBetweenThreadsStaysBounded) {
   consumer.join();
   for (Event* e : back) producer_pool.release(e);
   // At most ~9,000 96-byte blocks are in flight (handoff, the consumer's batch, the producer's
-  // batch): about 14 slabs of 64 KiB. Without the return to the owner it would be ~590.
-  EXPECT_LE(producer_pool.reserved_bytes(), 32 * EventPool::kSlabAlign);
-  EXPECT_LE(consumer_pool.reserved_bytes(), 4 * EventPool::kSlabAlign);
+  // batch) and the consumer keeps at most surplus_bound (10,922) free: about 30 slabs of 64 KiB
+  // in all. Without the depot it would be ~590.
+  EXPECT_LE(producer_pool.reserved_bytes(), 48 * EventPool::kSlabBytes);
+  // The way back (1,562 blocks of 264 bytes) piles up in the producer until its surplus bound
+  // (1 MiB of that class); the consumer carves at most that much, and a slab more.
+  const int back_cls = EventPool::class_of(200);
+  EXPECT_LE(consumer_pool.reserved_bytes(),
+            EventPool::surplus_bound(back_cls) * EventPool::block_bytes(back_cls) +
+                2 * EventPool::kSlabBytes);
   EXPECT_EQ(producer_pool.in_use() + consumer_pool.in_use(), 0);
 }
 
@@ -392,7 +418,7 @@ TEST(EventPool, SizeClassesAlignmentAndAccounting) {
   EXPECT_EQ(pool.allocate(1400), big);  // 1064 and 1464 bytes: both 1536-byte blocks
   // A fresh block is fully reset.
   EXPECT_EQ(big->flags_, 0);
-  EXPECT_EQ(big->uid_, 0u);
+  EXPECT_EQ(big->twin_, nullptr);
   pool.release(big);
   pool.release(s2);
   pool.release(b2);
@@ -472,50 +498,6 @@ TEST(Log, RandomOperationsMatchReferenceDeque) {
       ASSERT_EQ(log[ref.size() - 1], ref.back());
     }
   }
-}
-
-// ---- UidSet ----
-
-TEST(UidSet, MatchesStdSetUnderRandomOperations) {
-  for (std::uint64_t range : {50ull, 5000ull, 1ull << 40}) {
-    UidSet s;
-    std::set<std::uint64_t> ref;
-    std::mt19937_64 g(range);
-    for (int step = 0; step < 100000; ++step) {
-      const std::uint64_t uid = 1 + g() % range;
-      if (g() % 2) {
-        ASSERT_EQ(s.insert(uid), ref.insert(uid).second) << uid;  // false: already there
-      } else {
-        ASSERT_EQ(s.erase(uid), ref.erase(uid) == 1) << uid;
-      }
-      ASSERT_EQ(s.size(), ref.size());
-      ASSERT_EQ(s.empty(), ref.empty());
-    }
-    // Everything left is still findable (erase returns true exactly once).
-    for (std::uint64_t u : ref) {
-      EXPECT_TRUE(s.erase(u));
-      EXPECT_FALSE(s.erase(u));
-    }
-    EXPECT_TRUE(s.empty());
-  }
-}
-
-TEST(UidSet, ChurnWithTombstonesKeepsWorking) {
-  // A steady state of a few live uids with endless insert/erase churn (the anti-message pattern):
-  // tombstones must be recycled, never fill the table.
-  UidSet s;
-  std::set<std::uint64_t> ref;
-  for (std::uint64_t i = 1; i < 200000; ++i) {
-    s.insert(i << 10);
-    ref.insert(i << 10);
-    if (i > 3) {
-      ASSERT_TRUE(s.erase((i - 3) << 10));
-      ref.erase((i - 3) << 10);
-    }
-    ASSERT_EQ(s.size(), ref.size());
-  }
-  for (std::uint64_t u : ref) EXPECT_TRUE(s.erase(u));
-  EXPECT_TRUE(s.empty());
 }
 
 // ---- state saving ----

@@ -355,7 +355,10 @@ class Harness {
   Harness(Model& m, RunOptions o, bool adaptive_window = false)
       : model(m),
         setup(uavwarp::detail::prepare(m, with_mode(o, adaptive_window))),
-        cluster(setup) {}
+        cluster(setup) {
+    // Every send lands in the destination's inbox at once: the cases follow messages one by one.
+    for (auto& w : cluster.workers) w->set_flush_every(1);
+  }
 
   opt::Worker& w(unsigned i) { return *cluster.workers.at(i); }
   opt::Lp& lp(LpId l) { return cluster.lp(l); }

@@ -16,7 +16,7 @@ namespace {
 using Kind = ScriptModel::StateKind;
 
 // Common end-of-run checks: fingerprint, committed count and committed output equal sequential;
-// no GVT violation; every cancelled uid found its twin (when asked: in a random model a twin may
+// no GVT violation; every cancelled positive was dropped (when asked: in a random model a twin may
 // still sit beyond the end time, deep in the pending set, where it is never looked at).
 void expect_like_sequential(Harness& h, ScriptModel& m, const Reference& ref,
                             bool all_cancelled_matched = true) {
@@ -28,7 +28,7 @@ void expect_like_sequential(Harness& h, ScriptModel& m, const Reference& ref,
   EXPECT_EQ(m.committed, ref.committed);
   EXPECT_EQ(m.total_count(), ref.stats.events_committed);
   if (all_cancelled_matched) {
-    for (LpId l = 0; l < h.setup.lps; ++l) EXPECT_TRUE(h.lp(l).cancelled.empty()) << "LP " << l;
+    for (LpId l = 0; l < h.setup.lps; ++l) EXPECT_EQ(h.lp(l).cancelled_waiting, 0u) << "LP " << l;
   }
 }
 
@@ -69,7 +69,7 @@ TEST(TimeWarp, StragglerRollsBackProcessedEvents) {
     EXPECT_EQ(s.primary_rollbacks, 1u);
     EXPECT_EQ(s.secondary_rollbacks, 0u);
     EXPECT_EQ(s.anti_messages, 2u);  // A@2 -> A@3 and A@3 -> A@4, both to its own LP
-    EXPECT_EQ(h.lp(0).cancelled.size(), 2u);
+    EXPECT_EQ(h.lp(0).cancelled_waiting, 2u);
 
     h.run_to_end();
     s = h.stats();
@@ -117,15 +117,15 @@ TEST(TimeWarp, AntiMessageBeforeItsPositiveAnnihilatesIt) {
   ASSERT_EQ(in.size(), 2u);
   ASSERT_FALSE(in[0]->flags_ & Event::kAnti);  // per-sender FIFO: the positive first
   ASSERT_TRUE(in[1]->flags_ & Event::kAnti);
-  ASSERT_EQ(in[0]->uid_, in[1]->uid_);
+  ASSERT_EQ(in[1]->twin_, in[0]);
   ASSERT_EQ(in[0]->key_.time, 3.0);
 
   h.w(0).deliver(in[1]);  // the anti first: its twin was never seen, nothing to roll back
-  EXPECT_EQ(h.lp(0).cancelled.size(), 1u);
+  EXPECT_EQ(h.lp(0).cancelled_waiting, 1u);
   EXPECT_EQ(h.lp(0).stats.rollbacks, 0u);
   EXPECT_EQ(h.lp(0).processed.size(), 4u);
   h.w(0).deliver(in[0]);  // the positive: annihilated, although it is below A's LVT
-  EXPECT_TRUE(h.lp(0).cancelled.empty());
+  EXPECT_EQ(h.lp(0).cancelled_waiting, 0u);
   EXPECT_EQ(h.lp(0).stats.rollbacks, 0u);
   EXPECT_EQ(h.lp(0).lvt.time, 4.0);
   EXPECT_EQ(m->executed(0).size(), 4u);
@@ -151,6 +151,35 @@ TEST(TimeWarp, AntiMessageBeforeItsPositiveAnnihilatesIt) {
   expect_like_sequential(h, *m, ref);
 }
 
+// ---- batched sends between workers ----
+
+TEST(TimeWarp, SendsToAnotherWorkerWaitForAFlushAndAGvtCutFlushesThem) {
+  auto make = [] {
+    auto m = std::make_unique<ScriptModel>(2);
+    m->init(0, {kSelf, 1.0, 1});
+    m->on(1, {{1, 1.0, 2}});  // A@1 (worker 0) -> B@2 (worker 1)
+    return m;
+  };
+  auto rm = make();
+  const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 2, 3.5));
+  auto m = make();
+  Harness h(*m, options(Mode::optimistic, 2, 2, 3.5));
+  h.w(0).set_flush_every(32);
+  ASSERT_TRUE(h.w(0).step());
+  EXPECT_EQ(h.w(0).unflushed(), 1u);
+  EXPECT_TRUE(h.w(1).take_inbox().empty());
+  h.w(0).maybe_start_round();
+  h.w(0).gvt_step();  // worker 0 cuts: the round could not end while it held the message
+  EXPECT_EQ(h.w(0).unflushed(), 0u);
+  std::vector<Event*> in = h.w(1).take_inbox();
+  ASSERT_EQ(in.size(), 1u);
+  EXPECT_EQ(in[0]->key_.time, 2.0);
+  for (Event* e : in) h.w(1).deliver(e);
+  h.run_to_end();
+  EXPECT_EQ(m->executed(1).size(), 1u);
+  expect_like_sequential(h, *m, ref);
+}
+
 TEST(TimeWarp, AntiMessageAfterItsPendingPositiveCancelsIt) {
   // The usual order: P arrives (pending, not yet executed), then its anti; P must never run.
   auto make = [] {
@@ -167,9 +196,9 @@ TEST(TimeWarp, AntiMessageAfterItsPendingPositiveCancelsIt) {
   ASSERT_TRUE(h.w(1).step());  // B@2 -> P
   h.w(1).drain();              // straggler: anti(P)
   h.w(0).drain();              // P then anti(P)
-  EXPECT_EQ(h.lp(0).cancelled.size(), 1u);
+  EXPECT_EQ(h.lp(0).cancelled_waiting, 1u);
   EXPECT_FALSE(h.w(0).step());  // P surfaces and is dropped: nothing to execute
-  EXPECT_TRUE(h.lp(0).cancelled.empty());
+  EXPECT_EQ(h.lp(0).cancelled_waiting, 0u);
   EXPECT_EQ(h.lp(0).stats.processed, 0u);
   EXPECT_TRUE(m->executed(0).empty());
   h.run_to_end();
@@ -313,7 +342,7 @@ TEST(TimeWarp, RollbackCancelsChildOnOwnLpAlreadyProcessed) {
   EXPECT_EQ(m->count(1), 0u);
   EXPECT_EQ(h.lp(0).stats.rollbacks, 1u);
   EXPECT_EQ(h.lp(0).stats.rolled_back, 2u);
-  EXPECT_EQ(h.lp(0).cancelled.size(), 1u);  // the child waits in the pending set to be dropped
+  EXPECT_EQ(h.lp(0).cancelled_waiting, 1u);  // the child waits in the pending set to be dropped
   RunStats s = h.stats();
   EXPECT_EQ(s.primary_rollbacks, 1u);
   EXPECT_EQ(s.secondary_rollbacks, 0u);
@@ -333,7 +362,7 @@ TEST(TimeWarp, RollbackCancelsPendingChildOnOwnLp) {
   ASSERT_TRUE(h.w(0).step());  // A0@1 -> A1@5, pending
   h.w(0).drain();
   EXPECT_EQ(h.lp(0).stats.rolled_back, 1u);
-  EXPECT_EQ(h.lp(0).cancelled.size(), 1u);
+  EXPECT_EQ(h.lp(0).cancelled_waiting, 1u);
   EXPECT_EQ(h.stats().anti_messages, 1u);
   h.run_to_end();
   const RunStats s = h.stats();
@@ -474,6 +503,7 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderSkew) {
 // moments): whenever a round completes, every event below the new GVT has run for good, i.e. the
 // LPs hold exactly the sequential run's events below GVT (committed or not yet).
 TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderRandomInterleavings) {
+  unsigned all_rounds = 0;  // how often the oracle was consulted, over every run
   for (Time la : {0.0, 0.25}) {
     for (std::uint64_t seed = 1; seed <= 8; ++seed) {
       SCOPED_TRACE("lookahead " + std::to_string(la) + " seed " + std::to_string(seed));
@@ -503,7 +533,8 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderRandomInterleavings) {
             std::lower_bound(times.begin(), times.end(), g) - times.begin());
         EXPECT_EQ(below_gvt, expect) << "GVT " << g << " after round " << rounds;
       });
-      EXPECT_GT(rounds, 3u);
+      EXPECT_GE(rounds, 2u);  // a random interleaving may finish in few rounds
+      all_rounds += rounds;
       EXPECT_GE(h.gvt(), end);
       EXPECT_GT(h.stats().rollbacks, 0u);
       // The cereal-state model has the same event sequence (its final digest differs): compare
@@ -513,6 +544,7 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderRandomInterleavings) {
       EXPECT_EQ(h.stats().gvt_violations, 0u);
     }
   }
+  EXPECT_GE(all_rounds, 64u);  // 16 runs: on average more than 4 rounds checked each
 }
 
 TEST(TimeWarp, GvtRoundsOnAFreshClusterAreMonotone) {

@@ -73,6 +73,7 @@ struct Shared {
   Setup& setup;
   CommitSink& sink;
   Fingerprint fp;
+  EventPool::Depot depot;  // declared before workers: it outlives their pools
   // std::barrier spins briefly, then sleeps on a futex. Boost.Fiber's barrier, tried first, parks
   // the thread's fiber scheduler and costs a scheduler time slice per window when the cores are
   // shared (bench/bench_concurrency: see kernel/README.md).
@@ -89,7 +90,8 @@ Worker::Worker(Shared& sh, unsigned id)
     : outbox(sh.setup.threads),
       sh_(sh),
       id_(id),
-      ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())) {}
+      ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())),
+      pool_(&sh.depot) {}
 
 void Worker::send(Event* e, Time delay) {
   const Time la = sh_.setup.model.lookahead();

@@ -18,10 +18,9 @@
 #include "event_pool.hpp"
 #include "executor.hpp"
 #include "log.hpp"
-#include "mpsc_queue.hpp"
 #include "pending_set.hpp"
+#include "spsc_ring.hpp"
 #include "uavwarp/context.hpp"
-#include "uid_set.hpp"
 
 namespace uavwarp::detail {
 namespace optimistic {
@@ -33,11 +32,14 @@ constexpr EventKey kMinKey{-kInf, 0, 0, 0};
 using Index = std::uint64_t;
 
 // What an anti-message needs, in 32 bytes: the key's sender is the actor of the processed event
-// that sent it, so it is not stored.
+// that sent it, so it is not stored. `twin` is the positive itself: while the sending event can
+// still roll back, the positive is uncommitted (its time is at or after the sender's, which is at
+// or after GVT) and has had no other anti-message, so it is alive wherever it sits, and only
+// its receiver, which handles the anti-message, touches it.
 struct SentRecord {
   Time time;
   std::uint64_t seq;
-  std::uint64_t uid;
+  Event* twin;
   std::uint32_t gen;
   ActorId dst;
 };
@@ -93,8 +95,8 @@ struct alignas(64) Lp {
   std::uint32_t chi = 1;
   bool force_ckpt = true;
   LpStats stats;
-  UidSet cancelled;    // anti-messages waiting for their positive twin
-  Log<std::byte> out;  // tentative output records (RecordHeader + bytes)
+  std::size_t cancelled_waiting = 0;  // positives marked cancelled, not yet dropped
+  Log<std::byte> out;                 // tentative output records (RecordHeader + bytes)
   LpId id;
   EventKey freed_key = kMinKey;
   Index commit_idx = 0;
@@ -111,10 +113,10 @@ struct Handoff {
   std::vector<ProfileRow> rows;
 };
 
-// What other threads may read or write of a worker: cache-line separated, single writer each
-// except the inbox.
+// What other threads may read or write of a worker: cache-line separated, single writer each.
 struct alignas(64) WorkerSlot {
-  MpscQueue inbox;
+  // The inbox: inbox[p] carries worker p's messages to this worker (none for p == this one).
+  std::vector<std::unique_ptr<SpscRing>> inbox;
   alignas(64) std::atomic<std::uint64_t> reported{0};
   std::atomic<double> local_min{kInf};
   std::atomic<double> late_min{kInf};
@@ -126,19 +128,28 @@ struct alignas(64) WorkerSlot {
   std::atomic<std::uint64_t> committed{0};
   std::atomic<std::uint64_t> processed{0};
   std::atomic<bool> finished{false};
+  // GVT of the latest round this worker has committed; its handoffs up to that round (if it had
+  // anything to hand off) were queued before this was stored.
+  std::atomic<double> committed_gvt{-kInf};
+  std::atomic<std::uint64_t> committed_round{0};
   alignas(64) std::mutex handoff_mu;  // once per GVT round, between this worker and the writer
   std::vector<Handoff> handoffs;
   std::vector<Handoff> spare;
 };
 
 struct Shared {
-  explicit Shared(Setup& s) : setup(s), slots(s.threads), fp(s.actors.size()) {}
+  explicit Shared(Setup& s) : setup(s), slots(s.threads), fp(s.actors.size()) {
+    for (unsigned c = 0; c < s.threads; ++c)
+      for (unsigned p = 0; p < s.threads; ++p)
+        slots[c].inbox.push_back(p == c ? nullptr : std::make_unique<SpscRing>());
+  }
 
   Setup& setup;
   std::vector<WorkerSlot> slots;
   std::vector<unsigned> worker_of_lp;
   std::vector<Lp*> lp_ptr;
   Fingerprint fp;
+  EventPool::Depot depot;  // outlives the workers' pools (declared before Cluster::workers)
   std::chrono::steady_clock::time_point t0;
 
   alignas(64) std::atomic<std::uint64_t> round{0};       // latest GVT round started
@@ -187,7 +198,8 @@ class Worker final : public Engine {
         actors_(sh.setup.actors),
         slot_(sh.slots[id]),
         id_(id),
-        ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())) {
+        ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())),
+        pool_(&sh.depot) {
     const auto& o = setup_.options;
     end_ = o.end_time;
     window_ = o.window;
@@ -210,9 +222,7 @@ class Worker final : public Engine {
   Event* allocate(std::size_t payload) override { return pool_.allocate(payload); }
 
   void send(Event* e, Time) override {
-    e->uid_ = (++uid_counter_ << 10) | id_;
-    if (!in_init_)
-      cur_lp_->sent.push_back({e->key_.time, e->key_.seq, e->uid_, e->key_.gen, e->dst_});
+    if (!in_init_) cur_lp_->sent.push_back({e->key_.time, e->key_.seq, e, e->key_.gen, e->dst_});
     route(e);
   }
 
@@ -255,8 +265,28 @@ class Worker final : public Engine {
         continue;
       }
       idle_spins = 0;
+      if (++since_flush_ >= flush_every_) flush_sends();
     }
     slot_.finished.store(true, std::memory_order_release);
+  }
+
+  // Messages to other workers wait in a per-destination chain and go out as one published batch
+  // every flush_every_ events, or at once after a rollback (anti-messages), at a GVT cut and
+  // whenever this worker waits. 1 sends every message at once (the step-by-step tests). What a
+  // full ring cannot take stays in the chain, in order, for the next flush.
+  void set_flush_every(unsigned n) { flush_every_ = std::max(1u, n); }
+  void flush_sends() {
+    since_flush_ = 0;
+    for (std::size_t w = 0; w < outbox_.size(); ++w) {
+      Outbox& o = outbox_[w];
+      if (o.head == nullptr) continue;
+      SpscRing& ring = *sh_.slots[w].inbox[id_];
+      Event* e = o.head;
+      while (e != nullptr && ring.push(e)) e = e->next_.load(std::memory_order_relaxed);
+      ring.publish();
+      o.head = e;
+      if (e == nullptr) o.tail = nullptr;
+    }
   }
 
   // Executes the next allowed event, if any.
@@ -272,12 +302,26 @@ class Worker final : public Engine {
   // Takes what other workers sent without handling it (tests reorder deliveries with this).
   std::vector<Event*> take_inbox() {
     std::vector<Event*> out;
-    while (Event* e = slot_.inbox.pop()) out.push_back(e);
+    for (auto& ring : slot_.inbox) {
+      Event* batch[kReceiveBatch];
+      while (ring)
+        if (const std::size_t n = ring->pop(batch, kReceiveBatch))
+          out.insert(out.end(), batch, batch + n);
+        else
+          break;
+    }
     return out;
   }
   void deliver(Event* e) {
     account_receipt(e);
     receive(e);
+  }
+  // Events sent to other workers and not yet flushed (tests look at this).
+  std::size_t unflushed() const {
+    std::size_t n = 0;
+    for (const Outbox& o : outbox_)
+      for (const Event* e = o.head; e != nullptr; e = e->next_.load(std::memory_order_relaxed)) ++n;
+    return n;
   }
 
   // Returns every event this worker still holds to a pool. Called on all workers before any is
@@ -289,7 +333,15 @@ class Worker final : public Engine {
     while (!heap_.empty()) pool_.release(heap_.pop());
     for (Event* e : deferred_) pool_.release(e);
     deferred_.clear();
-    while (Event* e = slot_.inbox.pop()) pool_.release(e);
+    for (Event* e : take_inbox()) pool_.release(e);
+    for (Outbox& o : outbox_) {
+      for (Event* e = o.head; e != nullptr;) {
+        Event* next = e->next_.load(std::memory_order_relaxed);
+        pool_.release(e);
+        e = next;
+      }
+      o = {};
+    }
     for (auto& lp : lps_) lp->processed.truncate(lp->processed.begin());
   }
 
@@ -308,8 +360,7 @@ class Worker final : public Engine {
 
   // Delivery ------------------------------------------------------------------------------------
   void route(Event* e) {
-    if (e->dst_ == cur_actor_ && !in_init_ && !(e->flags_ & Event::kAnti) &&
-        cancelled_total_ == 0) {
+    if (e->dst_ == cur_actor_ && !in_init_ && !(e->flags_ & Event::kAnti)) {
       push_pending(e);  // to the actor being run: later than anything its LP has processed
       return;
     }
@@ -317,9 +368,9 @@ class Worker final : public Engine {
     const unsigned w = sh_.worker_of_lp[l];
     if (w == id_) {
       const Lp& d = *sh_.lp_ptr[l];
-      // Safe to enqueue at once unless it rolls the LP back or may meet an anti-message:
-      // those go through the deferred queue, handled between events.
-      if (!(e->flags_ & Event::kAnti) && d.lvt < e->key_ && d.cancelled.empty())
+      // Safe to enqueue at once unless it rolls the LP back or is an anti-message: those go
+      // through the deferred queue, handled between events.
+      if (!(e->flags_ & Event::kAnti) && d.lvt < e->key_)
         push_pending(e);
       else
         deferred_.push_back(e);
@@ -327,7 +378,14 @@ class Worker final : public Engine {
     }
     e->round_ = static_cast<std::uint32_t>(my_round_);
     ++sent_total_;
-    sh_.slots[w].inbox.push(e);
+    Outbox& o = outbox_[w];
+    e->next_.store(nullptr, std::memory_order_relaxed);
+    if (o.tail != nullptr)
+      o.tail->next_.store(e, std::memory_order_relaxed);
+    else
+      o.head = e;
+    o.tail = e;
+    if (flush_every_ == 1) flush_sends();
   }
 
   void push_pending(Event* e) {
@@ -341,28 +399,46 @@ class Worker final : public Engine {
   }
 
   void drain() {
-    while (Event* e = slot_.inbox.pop()) {
-      account_receipt(e);
-      receive(e);
+    for (auto& ring : slot_.inbox) {
+      if (!ring) continue;
+      Event* batch[kReceiveBatch];
+      while (const std::size_t n = ring->pop(batch, kReceiveBatch)) {
+        // Ask for the whole batch's header lines (and PHOLD-sized payloads) first: the other
+        // core wrote them, and fetched one by one their transfers would not overlap.
+        for (std::size_t i = 0; i < n; ++i) {
+          __builtin_prefetch(batch[i]);
+          __builtin_prefetch(reinterpret_cast<const std::byte*>(batch[i]) + 64);
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+          account_receipt(batch[i]);
+          receive(batch[i]);
+        }
+      }
     }
     // Handling one deferred event may defer more (anti-messages of a rollback); index loop.
     for (std::size_t i = 0; i < deferred_.size(); ++i) receive(deferred_[i]);
     deferred_.clear();
     if (lazy_cancelled_ > 1024 && lazy_cancelled_ * 4 > heap_.size()) purge_cancelled();
+    if (rolled_back_since_flush_) {  // anti-messages: the sooner they land, the less they undo
+      rolled_back_since_flush_ = false;
+      flush_sends();
+    }
+  }
+
+  // A cancelled positive leaves the pending set (or never enters it).
+  void drop_cancelled(Event* e) {
+    --lp_of(e).cancelled_waiting;
+    pool_.release(e);
   }
 
   // Cancelled events wait in the heap until they surface; when they become a large share of it
   // (long rollback storms), sweep them out so they neither hold memory nor count as pending.
   void purge_cancelled() {
     heap_.remove_if([&](Event* e) {
-      bool dead = (e->flags_ & Event::kCancelled) != 0;
-      if (!dead && cancelled_total_ && lp_of(e).cancelled.erase(e->uid_)) {
-        --cancelled_total_;
-        dead = true;
-      }
+      const bool dead = (e->flags_ & Event::kCancelled) != 0;
       if (dead) {
         pending_bytes_ -= static_cast<std::int64_t>(EventPool::block_bytes(e->size_class_));
-        pool_.release(e);
+        drop_cancelled(e);
       }
       return dead;
     });
@@ -375,9 +451,8 @@ class Worker final : public Engine {
       receive_anti(lp, e);
       return;
     }
-    if (cancelled_total_ && lp.cancelled.erase(e->uid_)) {  // its anti came first
-      --cancelled_total_;
-      pool_.release(e);
+    if (e->flags_ & Event::kCancelled) [[unlikely]] {  // its anti-message came first
+      drop_cancelled(e);
       return;
     }
     if (e->key_ < lp.lvt) {
@@ -388,26 +463,22 @@ class Worker final : public Engine {
     push_pending(e);
   }
 
+  // The anti-message names its twin: processed (roll back to it), pending, or not yet received.
+  // In the last two cases it is only marked, and dropped where it is next met, so neither the
+  // pending set nor the inbox is searched and no set of waiting anti-messages is kept.
   void receive_anti(Lp& lp, Event* anti) {
+    Event* twin = anti->twin_;
     if (anti->key_ <= lp.lvt) {
       const Index i = first_at_or_after(lp, anti->key_);
-      if (i < lp.processed.end() && lp.processed[i].ev->key_ == anti->key_ &&
-          lp.processed[i].ev->uid_ == anti->uid_) {
-        Event* twin = lp.processed[i].ev;
+      if (i < lp.processed.end() && lp.processed[i].ev == twin) {
         ++secondary_;
         ++causes_[twin->type_].secondary;
-        rollback(lp, i);
-        twin->flags_ |= Event::kCancelled;  // back in the heap now; dropped when it surfaces
-        ++lazy_cancelled_;
-        pool_.release(anti);
-        return;
+        rollback(lp, i);  // back in the pending set now
       }
     }
-    // The twin is pending (lazily removed when popped) or has not arrived yet.
-    if (lp.cancelled.insert(anti->uid_)) {
-      ++cancelled_total_;
-      ++lazy_cancelled_;
-    }
+    twin->flags_ |= Event::kCancelled;
+    ++lp.cancelled_waiting;
+    ++lazy_cancelled_;
     pool_.release(anti);
   }
 
@@ -436,12 +507,15 @@ class Worker final : public Engine {
 
   // Execution -----------------------------------------------------------------------------------
   bool allowed(Time t) const {
+    if (!bounded_) return t < end_;
+    return allowed_by_gvt(t) && !(adaptive_ && t > slowest_ + lead_ && t > gvt_);
+  }
+  // The bounds that only a newer GVT can lift (end time, window, throttle).
+  bool allowed_by_gvt(Time t) const {
     if (!(t < end_)) return false;
-    if (!bounded_) return true;
     const double g = gvt_;
     if (window_ > 0 && !(t < g + window_) && !(t <= g)) return false;
     if (throttled_ && !(t <= g + lookahead_)) return false;
-    if (adaptive_ && t > slowest_ + lead_ && t > g) return false;
     return true;
   }
 
@@ -455,19 +529,26 @@ class Worker final : public Engine {
     slowest_ = m;
   }
 
-  // AIMD on the lead allowed over the slowest worker, in units of GVT progress per round: shrink
-  // while more than 1% of the work since the last round was rolled back, grow otherwise.
+  // AIMD on the lead allowed over the slowest worker: shrink while more than 1% of the work since
+  // the last adjustment was rolled back, grow otherwise. The unit is how far GVT moves while this
+  // worker processes gvt_interval_ events, measured over at least a quarter of that many events.
+  // (A unit of "GVT progress per round" shrank whenever a waiting worker started rounds back to
+  // back, and a smaller lead made it wait more: a spiral that left a core idle.)
   void adapt_lead(double g) {
-    if (!adaptive_) return;
+    if (!adaptive_ || !std::isfinite(g)) return;
+    if (!std::isfinite(lead_gvt_)) {
+      lead_gvt_ = g, lead_processed_ = processed_, lead_rolled_back_ = rolled_back_;
+      return;
+    }
     const std::uint64_t p = processed_ - lead_processed_, rb = rolled_back_ - lead_rolled_back_;
-    lead_processed_ = processed_;
-    lead_rolled_back_ = rolled_back_;
-    if (std::isfinite(lead_gvt_) && std::isfinite(g) && g > lead_gvt_)
-      gvt_step_ = gvt_step_ > 0 ? 0.8 * gvt_step_ + 0.2 * (g - lead_gvt_) : g - lead_gvt_;
-    lead_gvt_ = g;
-    if (p > 0)
-      lead_units_ =
-          rb * 100 > p ? std::max(1.0, lead_units_ * 0.75) : std::min(64.0, lead_units_ + 0.5);
+    if (p * 4 < gvt_interval_) return;
+    if (g > lead_gvt_) {
+      const double unit = (g - lead_gvt_) / static_cast<double>(p) * gvt_interval_;
+      gvt_step_ = gvt_step_ > 0 ? 0.8 * gvt_step_ + 0.2 * unit : unit;
+    }
+    lead_gvt_ = g, lead_processed_ = processed_, lead_rolled_back_ = rolled_back_;
+    lead_units_ =
+        rb * 100 > p ? std::max(1.0, lead_units_ * 0.75) : std::min(64.0, lead_units_ + 0.5);
     lead_ = gvt_step_ > 0 ? lead_units_ * gvt_step_ : kInf;
   }
 
@@ -475,12 +556,7 @@ class Worker final : public Engine {
     while (!heap_.empty()) {
       Event* e = heap_.top_event();
       if (e->flags_ & Event::kCancelled) {
-        pool_.release(pop_pending());
-        continue;
-      }
-      if (cancelled_total_ && lp_of(e).cancelled.erase(e->uid_)) {
-        --cancelled_total_;
-        pool_.release(pop_pending());
+        drop_cancelled(pop_pending());
         continue;
       }
       if (!allowed(heap_.top_time())) return nullptr;
@@ -544,6 +620,7 @@ class Worker final : public Engine {
     if (lp.processed[first].ev->key_.time < gvt_ || first < lp.commit_idx) [[unlikely]]
       ++gvt_violations_;
     ++lp.stats.rollbacks;
+    rolled_back_since_flush_ = true;
     Index sent_end = lp.sent.end();
     for (Index i = end; i-- > first;) {
       ProcessedEntry& pe = lp.processed[i];
@@ -583,7 +660,7 @@ class Worker final : public Engine {
     Event* a = pool_.allocate(0);
     a->key_ = EventKey{s.time, s.gen, src, s.seq};
     a->dst_ = s.dst;
-    a->uid_ = s.uid;
+    a->twin_ = s.twin;
     a->flags_ = Event::kAnti;
     ++anti_messages_;
     route(a);
@@ -608,6 +685,7 @@ class Worker final : public Engine {
   }
 
   void cut(std::uint64_t r) {
+    flush_sends();  // the round cannot end while they are held here
     double m = heap_.empty() ? kInf : heap_.top_time();
     for (const Event* d : deferred_) m = std::min(m, d->key_.time);
     recv_old_ += recv_new_;
@@ -713,9 +791,15 @@ class Worker final : public Engine {
     return m;
   }
 
+  // A worker that waits only for the slowest worker to catch up (the adaptive lead) starts a GVT
+  // round only every 64th time it idles: rounds started back to back cost the busy worker a cut
+  // and a fossil collection each, and the hint it waits for needs no round. One that waits for
+  // GVT itself (nothing pending, end time, window, throttle) starts one whenever none is running.
   void idle(unsigned& spins) {
+    flush_sends();
     if (adaptive_) refresh_hints();
-    maybe_start_round();
+    const bool needs_gvt = heap_.empty() || !allowed_by_gvt(heap_.top_time());
+    if (needs_gvt || (idle_calls_++ & 63) == 0) maybe_start_round();
     if (my_round_ > sh_.done_round.load(std::memory_order_acquire)) try_complete(my_round_);
     ++spins;
     if (spins < 64) return;
@@ -756,16 +840,27 @@ class Worker final : public Engine {
     }
     if (!setup_.options.profile_path.empty())
       h.rows.push_back({round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top_time(), wsum});
-    std::stable_sort(
-        h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {
-          return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <
-                 reinterpret_cast<const RecordHeader*>(h.records.data.data() + b)->key;
-        });
-    std::lock_guard lock(slot_.handoff_mu);
-    slot_.handoffs.push_back(std::move(h));
+    if (!h.records.order.empty() || !h.rows.empty()) {
+      std::stable_sort(
+          h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {
+            return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <
+                   reinterpret_cast<const RecordHeader*>(h.records.data.data() + b)->key;
+          });
+      std::lock_guard lock(slot_.handoff_mu);
+      slot_.handoffs.push_back(std::move(h));
+    } else {
+      spare_ = std::move(h);  // nothing to hand off (a model without output, no profile)
+    }
+    slot_.committed_round.store(round, std::memory_order_release);
+    slot_.committed_gvt.store(g, std::memory_order_release);
   }
 
   Handoff take_spare() {
+    if (spare_) {
+      Handoff h = std::move(*spare_);
+      spare_.reset();
+      return h;
+    }
     std::lock_guard lock(slot_.handoff_mu);
     if (slot_.spare.empty()) return {};
     Handoff h = std::move(slot_.spare.back());
@@ -785,7 +880,13 @@ class Worker final : public Engine {
     Fingerprint& fp = sh_.fp;
     Index k = 0;
     if (!lp.error) {
-      for (; k < n && pe[k].ev->key_.time < g; ++k) fp.commit(*pe[k].ev);
+      // The events were processed long ago and are out of cache: ask for them a few ahead.
+      constexpr Index kAhead = 8;
+      for (Index j = 0; j < std::min(n, kAhead); ++j) __builtin_prefetch(pe[j].ev);
+      for (; k < n && pe[k].ev->key_.time < g; ++k) {
+        if (k + kAhead < n) __builtin_prefetch(pe[k + kAhead].ev);
+        fp.commit(*pe[k].ev);
+      }
     } else {
       for (; k < n && pe[k].ev->key_.time < g; ++k) {
         const Event& ev = *pe[k].ev;
@@ -862,6 +963,7 @@ class Worker final : public Engine {
   PendingSet heap_;
   std::vector<Event*> deferred_;
   std::vector<std::unique_ptr<Lp>> lps_;
+  std::optional<Handoff> spare_;  // last round's empty handoff, kept for the next
   StateReader reader_;
 
   Lp* cur_lp_ = nullptr;
@@ -876,16 +978,24 @@ class Worker final : public Engine {
   bool adaptive_ = false;
   double slowest_ = -kInf;  // slowest worker's hint
   double lead_ = kInf;      // allowed lead over it
-  static constexpr double kMinLead = 0.25, kMaxLead = 64.0;
   double lead_units_ = 2.0;
-  double gvt_step_ = 0.0;  // smoothed GVT progress per round
+  double gvt_step_ = 0.0;  // smoothed GVT progress per gvt_interval_ events of this worker
   double lead_gvt_ = -kInf;
   std::uint64_t lead_processed_ = 0;
   std::uint64_t lead_rolled_back_ = 0;
   std::uint64_t rolled_back_ = 0;
   unsigned hint_count_ = 0;
-  std::size_t cancelled_total_ = 0;  // entries in this worker's LPs' cancel sets
-  std::size_t lazy_cancelled_ = 0;   // cancellations since the last purge
+  std::size_t lazy_cancelled_ = 0;  // cancellations since the last purge
+  struct Outbox {
+    Event* head = nullptr;
+    Event* tail = nullptr;
+  };
+  std::vector<Outbox> outbox_ = std::vector<Outbox>(sh_.slots.size());
+  unsigned flush_every_ = 32;
+  static constexpr std::size_t kReceiveBatch = 32;
+  unsigned since_flush_ = 0;
+  std::uint64_t idle_calls_ = 0;
+  bool rolled_back_since_flush_ = false;
 
   Time end_ = 0;
   double window_ = 0;
@@ -896,7 +1006,6 @@ class Worker final : public Engine {
   unsigned since_round_ = 0;
   unsigned complete_polls_ = 0;
 
-  std::uint64_t uid_counter_ = 0;
   std::uint64_t my_round_ = 0;
   std::uint64_t seen_round_ = 0;
   std::uint64_t sent_total_ = 0;
@@ -998,6 +1107,10 @@ class CommitThread {
   void collect_pass(double final_bound) {
     for (std::size_t w = 0; w < sh_.slots.size(); ++w) {
       auto& s = sh_.slots[w];
+      // Read before taking the handoffs: everything this worker committed up to here is in them.
+      latest_gvt_[w] = std::max(latest_gvt_[w], s.committed_gvt.load(std::memory_order_acquire));
+      latest_round_[w] =
+          std::max(latest_round_[w], s.committed_round.load(std::memory_order_acquire));
       {
         std::lock_guard lock(s.handoff_mu);
         taken_.swap(s.handoffs);
@@ -1051,6 +1164,7 @@ class Cluster {
     }
     for (ActorId a = 0; a < setup.actors.size(); ++a)
       workers[sh.worker_of_lp[setup.lp_of[a]]]->init_actor(a);
+    for (auto& w : workers) w->flush_sends();
   }
   Cluster(const Cluster&) = delete;
   Cluster& operator=(const Cluster&) = delete;

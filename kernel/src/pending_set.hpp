@@ -67,6 +67,9 @@ class PendingSet {
       }
     }
     sift_up(i, last);
+    // The next event is known now, and will be needed after this one has run: ask for its header
+    // line while this one runs (events wait long enough in the set to fall out of cache).
+    __builtin_prefetch(at(0).ev);
     return out;
   }
 

@@ -68,7 +68,7 @@ struct Event {
   enum Flags : std::uint8_t { kAnti = 1, kCancelled = 2 };
 
   EventKey key_;
-  std::uint64_t uid_ = 0;     // unique per sending LP for the whole run; matches anti-messages
+  Event* twin_ = nullptr;     // an anti-message's positive (optimistic mode, shared memory)
   std::uint64_t digest_ = 0;  // digest of the payload, taken at send (fingerprint input)
   std::atomic<Event*> next_{nullptr};  // intrusive link: free lists and inter-worker inboxes
   ActorId dst_ = 0;
