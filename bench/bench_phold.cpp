@@ -315,8 +315,10 @@ int main(int argc, char** argv) {
   std::printf("%-11s %-10s %3s %5s %4s %10s %8s %8s %10s %8s %6s %5s  %s\n", "load", "mode", "T",
               "K", "chi", "Mev/s", "wall_s", "eff%", "rollbacks", "RSS_MB", "x_seq", "mem_x",
               "note");
+  bench::print_core_speeds("before");
   std::vector<Row> scaled;  // the parallel rows, for the scaling table
   for (const Load& load : o.loads) bench_load(load, o, csv, scaled);
+  bench::print_core_speeds("after");
   if (o.threads.size() > 1 && !scaled.empty()) print_scaling(scaled, o.threads);
   if (csv) std::fclose(csv);
   return 0;

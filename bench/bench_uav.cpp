@@ -415,7 +415,9 @@ int main(int argc, char** argv) {
               "T", "K", "chi", "wall_s", "Mev/s", "eff%", "rb%", "rb/kev", "RSS_MB", "x_seq",
               "mem_x", "note");
   std::vector<Row> optimistic_rows;
+  bench::print_core_speeds("before");
   for (const std::string& s : o.scenarios) bench_scenario(s, o, csv, optimistic_rows);
+  bench::print_core_speeds("after");
   for (const Row& r : optimistic_rows) print_causes(r);
   if (csv) std::fclose(csv);
   return 0;

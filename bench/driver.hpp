@@ -3,10 +3,13 @@
 // describes that run alone.
 #pragma once
 
+#include <sched.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -109,6 +112,43 @@ Sample run_in_child(unsigned timeout, Work&& work) {
   else
     std::snprintf(s.error, sizeof s.error, "exited with status %d", WEXITSTATUS(status));
   return s;
+}
+
+// How fast each core runs a fixed arithmetic loop right now, in millions of iterations per second,
+// measured with this thread pinned to it in turn. On a shared virtual machine the cores need not
+// run at the same speed, nor at the same speed for long (on the development VM one core was
+// found 25% slower than the other for a while): a ratio against sequential is only meaningful
+// next to this line.
+inline std::vector<double> core_speeds() {
+  std::vector<double> out;
+  cpu_set_t old;
+  if (sched_getaffinity(0, sizeof old, &old) != 0) return out;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (!CPU_ISSET(c, &old)) continue;
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(c, &one);
+    if (sched_setaffinity(0, sizeof one, &one) != 0) continue;
+    constexpr long kIterations = 20'000'000;
+    volatile double sink = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    double s = 0;
+    for (long i = 1; i < kIterations; ++i) s += std::log1p(1.0 / static_cast<double>(i));
+    sink = s;
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.push_back(static_cast<double>(kIterations) / secs / 1e6);
+    (void)sink;
+  }
+  sched_setaffinity(0, sizeof old, &old);
+  return out;
+}
+
+inline void print_core_speeds(const char* when) {
+  std::printf("core speed check (%s, M iterations/s per core):", when);
+  for (double v : core_speeds()) std::printf(" %.0f", v);
+  std::printf("\n");
+  std::fflush(stdout);
 }
 
 }  // namespace uavwarp::bench

@@ -284,9 +284,9 @@ TEST(EventPool, SurplusGoesThroughTheDepotToAPoolThatRunsDry) {
   for (std::size_t i = 0; i <= bound; ++i) blocks.push_back(producer.allocate(8));
   const std::size_t reserved = producer.reserved_bytes();
   for (Event* b : blocks) consumer.release(b);
-  // Past the bound the consumer gave half of its free blocks away.
-  EXPECT_LE(consumer.free_blocks(cls), bound);
-  EXPECT_GE(consumer.free_blocks(cls), bound / 2);
+  // Past the bound the consumer gave one chain away.
+  EXPECT_EQ(consumer.free_blocks(cls), bound + 1 - EventPool::chain_length(cls));
+  EXPECT_EQ(depot.blocks(cls), EventPool::chain_length(cls));
   // The producer's own free list is what remains of its last slab; once that is used up, it
   // takes the depot's chain instead of carving a slab.
   const std::size_t own = producer.free_blocks(cls);
@@ -294,7 +294,8 @@ TEST(EventPool, SurplusGoesThroughTheDepotToAPoolThatRunsDry) {
   EXPECT_EQ(producer.free_blocks(cls), 0u);
   Event* from_depot = producer.allocate(8);
   EXPECT_EQ(producer.reserved_bytes(), reserved);
-  EXPECT_GE(producer.free_blocks(cls), bound / 2 - 1);
+  EXPECT_EQ(producer.free_blocks(cls), EventPool::chain_length(cls) - 1);  // one chain, not all
+  EXPECT_EQ(depot.blocks(cls), 0u);
   // Every block handed out is distinct, and the accounting still adds up.
   blocks.erase(blocks.begin(), blocks.begin() + static_cast<std::ptrdiff_t>(bound + 1));
   blocks.push_back(from_depot);
@@ -302,6 +303,30 @@ TEST(EventPool, SurplusGoesThroughTheDepotToAPoolThatRunsDry) {
   EXPECT_EQ(std::adjacent_find(blocks.begin(), blocks.end()), blocks.end());
   for (Event* b : blocks) producer.release(b);
   EXPECT_EQ(producer.in_use() + consumer.in_use(), 0);
+}
+
+// Two pools that each allocate in bursts what the other frees: a pool that runs dry takes one
+// chain from the depot, not everything in it (taking everything left the other pool dry, so it
+// carved slabs while the first hoarded; the large UAV scenario grew to 700 MB that way).
+TEST(EventPool, BurstsBothWaysDoNotGrowMemory) {
+  EventPool::Depot depot;
+  EventPool x(&depot), y(&depot);
+  const int cls = EventPool::class_of(3000);
+  constexpr std::size_t kBurst = 20000;
+  std::vector<Event*> from_x, from_y;
+  std::vector<std::size_t> reserved;
+  for (int cycle = 0; cycle < 20; ++cycle) {
+    for (std::size_t i = 0; i < kBurst; ++i) from_x.push_back(x.allocate(3000));
+    for (std::size_t i = 0; i <= EventPool::surplus_bound(cls); ++i)
+      from_y.push_back(y.allocate(3000));
+    for (Event* e : from_x) y.release(e);
+    for (Event* e : from_y) x.release(e);
+    from_x.clear(), from_y.clear();
+    reserved.push_back(x.reserved_bytes() + y.reserved_bytes());
+  }
+  // After the first cycles have filled the lists, no cycle carves more than a few slabs.
+  EXPECT_LE(reserved.back(), reserved[2] + 4 * EventPool::kSlabBytes);
+  EXPECT_EQ(x.in_use() + y.in_use(), 0);
 }
 
 // One-way traffic (one pool allocates, the other frees) must not grow memory: without the depot,

@@ -11,8 +11,12 @@
 // Traffic between workers can be lopsided, though (in the UAV model one worker sends small
 // registrations, the other large sensor reports): the pool that frees more than it allocates would
 // pile up blocks while the other kept carving slabs. So a pool whose free list of a class grows
-// past a bound gives a chain of blocks to the run's Depot, lock-free; a pool that runs dry takes
-// chains from it before it carves a new slab. Balanced traffic never touches the depot.
+// past a bound gives one chain of blocks to the run's Depot, and a pool that runs dry takes one
+// chain from it before it carves a new slab: the shape of tcmalloc's per-thread caches over its
+// central free lists. A depot operation moves a chain of many blocks and takes the class's lock
+// for a few instructions; balanced traffic (PHOLD) never touches it. One chain at a time matters:
+// when a dry pool took everything the depot held, the other pool ran dry in turn and carved,
+// and the blocks in transit grew with every exchange (the large UAV scenario reached 700 MB).
 #pragma once
 
 #include <algorithm>
@@ -23,6 +27,7 @@
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <new>
 #include <vector>
 
@@ -36,17 +41,31 @@ class EventPool {
   static constexpr int kClasses = 40;           // up to 32 MiB per event
   static constexpr std::size_t kSlabBytes = std::size_t{1} << 16;
 
-  // Surplus blocks shared by the pools of one run: per class, a stack of chains. Pushing a chain
-  // is a CAS; taking is an exchange of the whole stack, which is free of ABA.
+  // Surplus blocks shared by the pools of one run: per class, chains of chain_length(class)
+  // blocks linked through next_.
   class Depot {
    public:
     Depot() = default;
     Depot(const Depot&) = delete;
     Depot& operator=(const Depot&) = delete;
 
+    // Blocks of class cls it holds (tests).
+    std::size_t blocks(int cls) {
+      std::lock_guard lock(classes_[cls].mu);
+      return classes_[cls].chains.size() * chain_length(cls);
+    }
+
    private:
     friend class EventPool;
-    std::array<std::atomic<Event*>, kClasses> chains_{};
+    struct Chain {
+      Event* head;
+      Event* tail;
+    };
+    struct Class {
+      std::mutex mu;
+      std::vector<Chain> chains;  // keeps its capacity: no allocation once warm
+    };
+    std::array<Class, kClasses> classes_;
   };
 
   explicit EventPool(Depot* depot = nullptr) : depot_(depot) {}
@@ -61,7 +80,7 @@ class EventPool {
     const int even = 2 * (b - 6);
     return (std::size_t{3} << (b - 2)) >= total ? even - 1 : even;
   }
-  static std::size_t block_bytes(int cls) noexcept {
+  static constexpr std::size_t block_bytes(int cls) noexcept {
     return (cls % 2 == 0 ? kMinBlock : kMinBlock * 3 / 2) << (cls / 2);
   }
 
@@ -103,49 +122,47 @@ class EventPool {
   // Blocks of class cls on this pool's free list.
   std::size_t free_blocks(int cls) const noexcept { return free_count_[cls]; }
 
-  // A pool keeps at most about this many free blocks of a class (1 MiB, and at least 64 blocks);
-  // past it, half go to the depot.
-  static std::size_t surplus_bound(int cls) noexcept {
-    return std::max<std::size_t>(64, (std::size_t{1} << 20) / block_bytes(cls));
-  }
+  // A pool keeps at most about this many free blocks of a class (1 MiB, and at least 16 blocks);
+  // past it, one chain goes to the depot.
+  static std::size_t surplus_bound(int cls) noexcept { return kSurplusBound[cls]; }
+  // A table, not a division on every release.
+  static constexpr std::array<std::size_t, kClasses> kSurplusBound = [] {
+    std::array<std::size_t, kClasses> b{};
+    for (int c = 0; c < kClasses; ++c)
+      b[c] = std::max<std::size_t>(
+          16, (std::size_t{1} << 20) / ((c % 2 == 0 ? kMinBlock : kMinBlock * 3 / 2) << (c / 2)));
+    return b;
+  }();
+  // Blocks per depot chain: half the bound.
+  static std::size_t chain_length(int cls) noexcept { return surplus_bound(cls) / 2; }
 
  private:
-  // A chain in the depot: its blocks linked through next_, and in the first block's (free) bytes
-  // where the chain ends, how long it is and the next chain.
-  struct ChainHead {
-    Event* tail;
-    Event* next_chain;
-    std::size_t count;
-  };
-  static_assert(sizeof(ChainHead) <= offsetof(Event, next_), "must not overlap the link");
-
-  void give_to_depot(int cls) noexcept {
-    // The most recently freed half: walking it reads lines this core has just written.
-    const std::size_t n = free_count_[cls] / 2;
+  // The most recently freed blocks: walking them reads lines this core has just written.
+  void give_to_depot(int cls) {
+    const std::size_t n = chain_length(cls);
     Event* head = free_[cls];
     Event* tail = head;
     for (std::size_t i = 1; i < n; ++i) tail = tail->next_.load(std::memory_order_relaxed);
     free_[cls] = tail->next_.load(std::memory_order_relaxed);
-    free_count_[cls] -= n;
     tail->next_.store(nullptr, std::memory_order_relaxed);
-    std::atomic<Event*>& top = depot_->chains_[cls];
-    ChainHead h{tail, top.load(std::memory_order_relaxed), n};
-    do {
-      std::memcpy(static_cast<void*>(head), &h, sizeof h);
-    } while (!top.compare_exchange_weak(h.next_chain, head, std::memory_order_release,
-                                        std::memory_order_relaxed));
+    free_count_[cls] -= n;
+    Depot::Class& c = depot_->classes_[cls];
+    std::lock_guard lock(c.mu);
+    c.chains.push_back({head, tail});
   }
 
-  void take_from_depot(int cls) noexcept {
-    Event* chain = depot_->chains_[cls].exchange(nullptr, std::memory_order_acquire);
-    while (chain != nullptr) {
-      ChainHead h;
-      std::memcpy(&h, static_cast<const void*>(chain), sizeof h);
-      h.tail->next_.store(free_[cls], std::memory_order_relaxed);
-      free_[cls] = chain;
-      free_count_[cls] += h.count;
-      chain = h.next_chain;
+  void take_from_depot(int cls) {
+    Depot::Class& c = depot_->classes_[cls];
+    Depot::Chain chain;
+    {
+      std::lock_guard lock(c.mu);
+      if (c.chains.empty()) return;
+      chain = c.chains.back();
+      c.chains.pop_back();
     }
+    chain.tail->next_.store(free_[cls], std::memory_order_relaxed);
+    free_[cls] = chain.head;
+    free_count_[cls] += chain_length(cls);
   }
 
   Event* refill(int cls) {
