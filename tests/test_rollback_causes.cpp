@@ -116,6 +116,18 @@ TEST(RollbackCauses, StatsJsonListsThem) {
   EXPECT_NE(uavwarp::stats_json(s).find("\"rollback_causes\": [\n  ]\n}\n"), std::string::npos);
 }
 
+// Names come from the model: whatever they hold, the file stays valid JSON.
+TEST(RollbackCauses, StatsJsonEscapesTheNamesItWrites) {
+  RunStats s;
+  s.model = "odd \"model\"";
+  s.rollback_causes = {{"a\"b\\c\nd\x01\x7f", 1, 0}};
+  const std::string j = uavwarp::stats_json(s);
+  EXPECT_NE(j.find("\"model\": \"odd \\\"model\\\"\","), std::string::npos) << j;
+  EXPECT_NE(j.find("{\"type\": \"a\\\"b\\\\c\\nd\\u0001\\u007f\", \"primary\": 1"),
+            std::string::npos)
+      << j;
+}
+
 // The UAV model's many message types: every rollback is still attributed, under the model's own
 // names (never the kernel's "type N" fallback).
 TEST(RollbackCauses, UavTypesAreTheModelsNames) {

@@ -1,4 +1,5 @@
 #include "uavwarp/config.hpp"
+#include "uavwarp/string_literal.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -36,38 +37,6 @@ std::string toml_double(double v) {
   return s;
 }
 
-std::string toml_string(std::string_view s) {
-  std::string o = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      case '\r':
-        o += "\\r";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-          o += buf;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o + "\"";
-}
-
 std::string render(const toml::value& v) {
   switch (v.type()) {
     case toml::value_t::boolean:
@@ -77,7 +46,7 @@ std::string render(const toml::value& v) {
     case toml::value_t::floating:
       return toml_double(v.as_floating());
     case toml::value_t::string:
-      return toml_string(v.as_string().str);
+      return string_literal(v.as_string().str);
     case toml::value_t::array: {
       std::string o = "[";
       for (const auto& e : v.as_array()) o += (o.size() > 1 ? ", " : "") + render(e);
@@ -134,7 +103,7 @@ std::string expectation(const char* what, T lo, T hi) {
 
 std::string quoted_list(const std::vector<std::string_view>& words) {
   std::string o;
-  for (auto w : words) o += (o.empty() ? "" : ", ") + toml_string(w);
+  for (auto w : words) o += (o.empty() ? "" : ", ") + string_literal(w);
   return o;
 }
 
@@ -414,7 +383,7 @@ std::string Config::get_string(std::string_view key, std::string_view def,
       Impl::fail(*e, key, "expected " + expected + ", got " + describe(e->value));
     x = e->value.as_string().str;
     if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), x) == allowed.end())
-      Impl::fail(*e, key, "expected " + expected + ", got " + toml_string(x));
+      Impl::fail(*e, key, "expected " + expected + ", got " + string_literal(x));
   }
   impl_->record(key, toml::value(x), e == nullptr);
   return x;

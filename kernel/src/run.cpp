@@ -11,6 +11,7 @@
 #include "executor.hpp"
 #include "uavwarp/context.hpp"
 #include "uavwarp/partition.hpp"
+#include "uavwarp/string_literal.hpp"
 
 namespace uavwarp {
 
@@ -219,7 +220,7 @@ std::string stats_json(const RunStats& s) {
     o += "  \"" + std::string(k) + "\": " + buf + (comma ? ",\n" : "\n");
   };
   auto str = [&](const char* k, std::string_view v) {
-    o += "  \"" + std::string(k) + "\": \"" + std::string(v) + "\",\n";
+    o += "  \"" + std::string(k) + "\": " + string_literal(v) + ",\n";
   };
   str("model", s.model);
   str("mode", to_string(s.mode));
@@ -260,10 +261,10 @@ std::string stats_json(const RunStats& s) {
   for (std::size_t i = 0; i < s.rollback_causes.size(); ++i) {
     const auto& c = s.rollback_causes[i];
     char buf[80];
-    std::snprintf(buf, sizeof buf, "\", \"primary\": %llu, \"secondary\": %llu}",
+    std::snprintf(buf, sizeof buf, ", \"primary\": %llu, \"secondary\": %llu}",
                   static_cast<unsigned long long>(c.primary),
                   static_cast<unsigned long long>(c.secondary));
-    o += std::string(i ? "," : "") + "\n    {\"type\": \"" + c.type + buf;
+    o += std::string(i ? "," : "") + "\n    {\"type\": " + string_literal(c.type) + buf;
   }
   o += "\n  ]\n}\n";
   return o;

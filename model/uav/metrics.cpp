@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "uavwarp/digest.hpp"
+#include "uavwarp/string_literal.hpp"
 
 namespace uavwarp::uav {
 namespace {
@@ -17,46 +18,10 @@ std::string num(std::uint64_t v) {
 }
 
 // Written as appends: g++ 12 warns falsely on "literal" + std::string.
-std::string quoted(const std::string& s) {
-  std::string o(1, '"');
-  o += s;
-  o += '"';
-  return o;
-}
-
-std::string escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char b[8];
-          std::snprintf(b, sizeof b, "\\u%04x", c);
-          o += b;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o;
-}
-
 std::string counts(const Counts& c, const std::string& indent) {
   std::string o = "{";
   for (std::size_t i = 0; i < c.size(); ++i)
-    o += (i ? ",\n" : "\n") + indent + "  \"" + c[i].first + "\": " + num(c[i].second);
+    o += (i ? ",\n" : "\n") + indent + "  " + string_literal(c[i].first) + ": " + num(c[i].second);
   return o + "\n" + indent + "}";
 }
 
@@ -67,7 +32,7 @@ std::string metrics_json(const Metrics& m, const std::string& in) {
   auto field = [&](const char* k, const std::string& v, bool last = false) {
     o += in + "  \"" + k + "\": " + v + (last ? "\n" : ",\n");
   };
-  field("strategy", quoted(m.strategy));
+  field("strategy", string_literal(m.strategy));
   field("count_uavs", m.count_uavs ? "true" : "false");
   field("uavs", num(std::uint64_t{m.uavs}));
   field("targets", num(std::uint64_t{m.targets}));
@@ -88,7 +53,7 @@ std::string metrics_json(const Metrics& m, const std::string& in) {
   field("trajectory_frames", num(m.trajectory_frames));
   field("messages_by_type", counts(m.messages_by_type, in + "  "));
   field("radio_messages_by_kind", counts(m.radio_messages_by_kind, in + "  "));
-  field("result_fingerprint", quoted(to_hex(m.result_fingerprint)), true);
+  field("result_fingerprint", string_literal(to_hex(m.result_fingerprint)), true);
   return o + in + "}";
 }
 
@@ -106,12 +71,12 @@ std::string summary_json(const Metrics& m, std::uint64_t seed, const std::string
   o += "  \"utility_total\": " + num(m.utility_total) + ",\n";
   o += "  \"collisions\": " + num(m.collisions) + ",\n";
   o += "  \"messages_by_type\": " + counts(m.messages_by_type, "  ") + ",\n";
-  o += "  \"fingerprint\": " + (stats ? quoted(to_hex(stats->fingerprint)) : std::string("null")) +
-       ",\n";
+  o += "  \"fingerprint\": " +
+       (stats ? string_literal(to_hex(stats->fingerprint)) : std::string("null")) + ",\n";
   o += "  \"result_fingerprint\": \"" + to_hex(m.result_fingerprint) + "\",\n";
   o += "  \"metrics\": " + metrics_json(m, "  ") + ",\n";
   o += "  \"kernel_messages_by_type\": " + counts(m.kernel_messages_by_type, "  ") + ",\n";
-  o += "  \"config\": \"" + escape(listing) + "\",\n";
+  o += "  \"config\": " + string_literal(listing) + ",\n";
   if (stats != nullptr) {
     std::string k = stats_json(*stats);
     while (!k.empty() && k.back() == '\n') k.pop_back();

@@ -1,0 +1,15 @@
+// String literals for the files the kernel and the models write (stats.json, a model's
+// summary.json, the listing of `uavwarp validate`). One literal serves both formats: quotes,
+// backslashes and control characters are escaped, and so is DEL, which TOML forbids raw, so the
+// result is valid JSON (RFC 8259) and a valid TOML basic string.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+namespace uavwarp {
+
+// s between double quotes, escaped.
+std::string string_literal(std::string_view s);
+
+}  // namespace uavwarp
