@@ -25,7 +25,6 @@
 #include <bit>
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -35,10 +34,16 @@
 
 namespace uavwarp::detail {
 
+// Bytes in a block of size class cls: 64, 96, 128, 192, ... (EventPool::block_bytes).
+constexpr std::size_t size_class_bytes(int cls) noexcept {
+  return (cls % 2 == 0 ? std::size_t{64} : std::size_t{96}) << (cls / 2);
+}
+
 class EventPool {
  public:
   static constexpr std::size_t kMinBlock = 64;  // header only
-  static constexpr int kClasses = 40;           // up to 32 MiB per event
+  static_assert(size_class_bytes(0) == kMinBlock);
+  static constexpr int kClasses = 40;  // up to 32 MiB per event
   static constexpr std::size_t kSlabBytes = std::size_t{1} << 16;
 
   // Surplus blocks shared by the pools of one run: per class, chains of chain_length(class)
@@ -80,9 +85,7 @@ class EventPool {
     const int even = 2 * (b - 6);
     return (std::size_t{3} << (b - 2)) >= total ? even - 1 : even;
   }
-  static constexpr std::size_t block_bytes(int cls) noexcept {
-    return (cls % 2 == 0 ? kMinBlock : kMinBlock * 3 / 2) << (cls / 2);
-  }
+  static constexpr std::size_t block_bytes(int cls) noexcept { return size_class_bytes(cls); }
 
   Event* allocate(std::size_t payload) {
     const int cls = class_of(payload);
@@ -129,8 +132,7 @@ class EventPool {
   static constexpr std::array<std::size_t, kClasses> kSurplusBound = [] {
     std::array<std::size_t, kClasses> b{};
     for (int c = 0; c < kClasses; ++c)
-      b[c] = std::max<std::size_t>(
-          16, (std::size_t{1} << 20) / ((c % 2 == 0 ? kMinBlock : kMinBlock * 3 / 2) << (c / 2)));
+      b[c] = std::max<std::size_t>(16, (std::size_t{1} << 20) / size_class_bytes(c));
     return b;
   }();
   // Blocks per depot chain: half the bound.

@@ -105,10 +105,9 @@ struct alignas(64) Lp {
   StateWriter writer;
 };
 
-// One worker's handoff to the commit thread for one GVT round.
+// One worker's handoff to the commit thread for one GVT round (which round, and up to which GVT,
+// the commit thread reads from WorkerSlot::committed_round and committed_gvt).
 struct Handoff {
-  std::uint64_t round = 0;
-  double gvt = 0;
   RecordBatch records;
   std::vector<ProfileRow> rows;
 };
@@ -302,15 +301,19 @@ class Worker final : public Engine {
   // Takes what other workers sent without handling it (tests reorder deliveries with this).
   std::vector<Event*> take_inbox() {
     std::vector<Event*> out;
-    for (auto& ring : slot_.inbox) {
-      Event* batch[kReceiveBatch];
-      while (ring)
-        if (const std::size_t n = ring->pop(batch, kReceiveBatch))
-          out.insert(out.end(), batch, batch + n);
-        else
-          break;
-    }
+    for_each_received(
+        [&](Event* const* batch, std::size_t n) { out.insert(out.end(), batch, batch + n); });
     return out;
+  }
+
+  // Calls f(batch, n) for every batch waiting in this worker's inbox, oldest first per sender.
+  template <class F>
+  void for_each_received(F&& f) {
+    Event* batch[kReceiveBatch];
+    for (auto& ring : slot_.inbox) {
+      if (!ring) continue;
+      while (const std::size_t n = ring->pop(batch, kReceiveBatch)) f(batch, n);
+    }
   }
   void deliver(Event* e) {
     account_receipt(e);
@@ -399,22 +402,18 @@ class Worker final : public Engine {
   }
 
   void drain() {
-    for (auto& ring : slot_.inbox) {
-      if (!ring) continue;
-      Event* batch[kReceiveBatch];
-      while (const std::size_t n = ring->pop(batch, kReceiveBatch)) {
-        // Ask for the whole batch's header lines (and PHOLD-sized payloads) first: the other
-        // core wrote them, and fetched one by one their transfers would not overlap.
-        for (std::size_t i = 0; i < n; ++i) {
-          __builtin_prefetch(batch[i]);
-          __builtin_prefetch(reinterpret_cast<const std::byte*>(batch[i]) + 64);
-        }
-        for (std::size_t i = 0; i < n; ++i) {
-          account_receipt(batch[i]);
-          receive(batch[i]);
-        }
+    for_each_received([&](Event* const* batch, std::size_t n) {
+      // Ask for the whole batch's header lines (and PHOLD-sized payloads) first: the other core
+      // wrote them, and fetched one by one their transfers would not overlap.
+      for (std::size_t i = 0; i < n; ++i) {
+        __builtin_prefetch(batch[i]);
+        __builtin_prefetch(reinterpret_cast<const std::byte*>(batch[i]) + 64);
       }
-    }
+      for (std::size_t i = 0; i < n; ++i) {
+        account_receipt(batch[i]);
+        receive(batch[i]);
+      }
+    });
     // Handling one deferred event may defer more (anti-messages of a rollback); index loop.
     for (std::size_t i = 0; i < deferred_.size(); ++i) receive(deferred_[i]);
     deferred_.clear();
@@ -536,20 +535,18 @@ class Worker final : public Engine {
   // back, and a smaller lead made it wait more: a spiral that left a core idle.)
   void adapt_lead(double g) {
     if (!adaptive_ || !std::isfinite(g)) return;
-    if (!std::isfinite(lead_gvt_)) {
-      lead_gvt_ = g, lead_processed_ = processed_, lead_rolled_back_ = rolled_back_;
-      return;
-    }
-    const std::uint64_t p = processed_ - lead_processed_, rb = rolled_back_ - lead_rolled_back_;
-    if (p * 4 < gvt_interval_) return;
-    if (g > lead_gvt_) {
-      const double unit = (g - lead_gvt_) / static_cast<double>(p) * gvt_interval_;
-      gvt_step_ = gvt_step_ > 0 ? 0.8 * gvt_step_ + 0.2 * unit : unit;
+    if (std::isfinite(lead_gvt_)) {  // else the first finite GVT: only the starting point
+      const std::uint64_t p = processed_ - lead_processed_, rb = rolled_back_ - lead_rolled_back_;
+      if (p * 4 < gvt_interval_) return;
+      if (g > lead_gvt_) {
+        const double unit = (g - lead_gvt_) / static_cast<double>(p) * gvt_interval_;
+        gvt_step_ = gvt_step_ > 0 ? 0.8 * gvt_step_ + 0.2 * unit : unit;
+      }
+      lead_units_ =
+          rb * 100 > p ? std::max(1.0, lead_units_ * 0.75) : std::min(64.0, lead_units_ + 0.5);
+      lead_ = gvt_step_ > 0 ? lead_units_ * gvt_step_ : kInf;
     }
     lead_gvt_ = g, lead_processed_ = processed_, lead_rolled_back_ = rolled_back_;
-    lead_units_ =
-        rb * 100 > p ? std::max(1.0, lead_units_ * 0.75) : std::min(64.0, lead_units_ + 0.5);
-    lead_ = gvt_step_ > 0 ? lead_units_ * gvt_step_ : kInf;
   }
 
   Event* next_event() {
@@ -816,8 +813,6 @@ class Worker final : public Engine {
   // point.
   void fossil_collect(double g, std::uint64_t round) {
     Handoff h = take_spare();
-    h.round = round;
-    h.gvt = g;
     const double wall = seconds_since(sh_.t0);
     LpStats wsum;
     for (auto& lpp : lps_) {
@@ -1117,8 +1112,6 @@ class CommitThread {
       }
       for (auto& h : taken_) {
         merger_.add(w, h.records);
-        latest_gvt_[w] = std::max(latest_gvt_[w], h.gvt);
-        latest_round_[w] = std::max(latest_round_[w], h.round);
         rows_.insert(rows_.end(), h.rows.begin(), h.rows.end());
       }
       {
