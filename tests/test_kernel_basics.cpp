@@ -493,6 +493,35 @@ TEST(Log, IndicesStayStableAcrossTruncateDropAndCompaction) {
   EXPECT_EQ(log.end(), 2001u);
 }
 
+TEST(Log, AppendedBlocksKeepTheirBytesThroughGrowthAndCompaction) {
+  Log<std::byte> log;
+  std::vector<std::byte> ref;  // every byte ever appended, by logical index
+  std::uint64_t head = 0;
+  std::mt19937 g(5);
+  for (int step = 0; step < 20000; ++step) {
+    const std::size_t n = g() % 200;
+    std::byte* p = log.append(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      p[i] = static_cast<std::byte>(g());
+      ref.push_back(p[i]);
+    }
+    if (g() % 4 == 0) {  // fossil collection: drop a prefix, which may compact
+      head += g() % (ref.size() - head + 1);
+      log.drop_front(head);
+    }
+    if (g() % 8 == 0 && ref.size() > head) {  // rollback: truncate the tail
+      const std::uint64_t to = head + g() % (ref.size() - head + 1);
+      log.truncate(to);
+      ref.resize(to);
+    }
+    ASSERT_EQ(log.begin(), head);
+    ASSERT_EQ(log.end(), ref.size());
+  }
+  ASSERT_GT(log.size(), 0u);
+  for (std::uint64_t i = log.begin(); i < log.end(); ++i) ASSERT_EQ(log[i], ref[i]) << i;
+  EXPECT_EQ(std::memcmp(log.at_ptr(log.begin()), ref.data() + log.begin(), log.size()), 0);
+}
+
 TEST(Log, RandomOperationsMatchReferenceDeque) {
   Log<std::uint32_t> log;
   std::vector<std::uint32_t> ref;  // ref[i] = value at logical index i (dead prefix kept)

@@ -85,7 +85,8 @@ class EventPool {
     const int even = 2 * (b - 6);
     return (std::size_t{3} << (b - 2)) >= total ? even - 1 : even;
   }
-  static constexpr std::size_t block_bytes(int cls) noexcept { return size_class_bytes(cls); }
+  // A table: the pending-set accounting asks on every push and pop.
+  static constexpr std::size_t block_bytes(int cls) noexcept { return kBlockBytes[cls]; }
 
   Event* allocate(std::size_t payload) {
     const int cls = class_of(payload);
@@ -133,6 +134,11 @@ class EventPool {
     std::array<std::size_t, kClasses> b{};
     for (int c = 0; c < kClasses; ++c)
       b[c] = std::max<std::size_t>(16, (std::size_t{1} << 20) / size_class_bytes(c));
+    return b;
+  }();
+  static constexpr std::array<std::size_t, kClasses> kBlockBytes = [] {
+    std::array<std::size_t, kClasses> b{};
+    for (int c = 0; c < kClasses; ++c) b[c] = size_class_bytes(c);
     return b;
   }();
   // Blocks per depot chain: half the bound.

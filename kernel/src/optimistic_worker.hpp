@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -83,7 +84,7 @@ struct ProfileRow {
 // between two events of one LP, so those fields come first and share as few lines as possible,
 // and what only fossil collection, rollback or Cereal states need comes last.
 struct alignas(64) Lp {
-  explicit Lp(LpId i) : id(i), writer(state_bytes.storage()) {}
+  explicit Lp(LpId i) : id(i) {}
 
   Log<ProcessedEntry> processed;
   Log<StateRecord> states;
@@ -102,7 +103,6 @@ struct alignas(64) Lp {
   Index commit_idx = 0;
   std::optional<std::pair<EventKey, std::string>> error;
   LpStats reported;  // stats at the last profile row
-  StateWriter writer;
 };
 
 // One worker's handoff to the commit thread for one GVT round (which round, and up to which GVT,
@@ -227,7 +227,9 @@ class Worker final : public Engine {
 
   void emit(ChannelId ch, std::span<const std::byte> bytes) override {
     const RecordHeader h{*cur_key_, cur_actor_, ch, 0, static_cast<std::uint32_t>(bytes.size())};
-    append_record(cur_lp_->out.storage(), h, bytes.data());
+    std::byte* p = cur_lp_->out.append(record_span(h.len));
+    std::memcpy(p, &h, sizeof h);
+    if (h.len) std::memcpy(p + sizeof h, bytes.data(), h.len);
   }
 
   void fail(std::string message) override {
@@ -264,7 +266,14 @@ class Worker final : public Engine {
         continue;
       }
       idle_spins = 0;
-      if (++since_flush_ >= flush_every_) flush_sends();
+      // A few more events before the next look at the inbox and the GVT round: both cost a
+      // handful of loads each, a share of a PHOLD event, and a message or a round noticed a few
+      // events later changes nothing but how much may roll back. A deferred event (a local
+      // straggler or an anti-message) ends the burst: it is handled in drain().
+      unsigned n = 1;
+      while (n < kBurst && deferred_.empty() && step()) ++n;
+      since_flush_ += n;
+      if (since_flush_ >= flush_every_) flush_sends();
     }
     slot_.finished.store(true, std::memory_order_release);
   }
@@ -564,7 +573,15 @@ class Worker final : public Engine {
 
   void save_state(Lp& lp, ActorBase& a) {
     StateRecord r{lp.state_bytes.end(), a.send_seq_, a.rng_.counter(), a.id(), 0};
-    a.save_state(lp.writer);
+    if (a.trivial_bytes_ != 0) {
+      std::memcpy(lp.state_bytes.append(a.trivial_bytes_),
+                  reinterpret_cast<const std::byte*>(&a) + a.trivial_offset_, a.trivial_bytes_);
+    } else {  // Cereal writes to a stream over a vector; the snapshot is copied from there
+      scratch_.clear();
+      a.save_state(writer_);
+      if (!scratch_.empty())
+        std::memcpy(lp.state_bytes.append(scratch_.size()), scratch_.data(), scratch_.size());
+    }
     r.len = static_cast<std::uint32_t>(lp.state_bytes.end() - r.bytes_begin);
     lp.states.push_back(r);
     a.saved_epoch_ = lp.epoch;
@@ -572,8 +589,13 @@ class Worker final : public Engine {
 
   void restore_state(Lp& lp, const StateRecord& r) {
     ActorBase& a = *actors_[r.actor];
-    reader_.reset(lp.state_bytes.at_ptr(r.bytes_begin), r.len);
-    a.restore_state(reader_);
+    if (a.trivial_bytes_ != 0) {
+      std::memcpy(reinterpret_cast<std::byte*>(&a) + a.trivial_offset_,
+                  lp.state_bytes.at_ptr(r.bytes_begin), a.trivial_bytes_);
+    } else {
+      reader_.reset(lp.state_bytes.at_ptr(r.bytes_begin), r.len);
+      a.restore_state(reader_);
+    }
     a.send_seq_ = r.send_seq;
     a.rng_.set_counter(r.rng_counter);
   }
@@ -960,6 +982,8 @@ class Worker final : public Engine {
   std::vector<std::unique_ptr<Lp>> lps_;
   std::optional<Handoff> spare_;  // last round's empty handoff, kept for the next
   StateReader reader_;
+  std::vector<std::byte> scratch_;  // a Cereal snapshot on its way into an LP's state log
+  StateWriter writer_{scratch_};
 
   Lp* cur_lp_ = nullptr;
   const EventKey* cur_key_ = nullptr;
@@ -988,6 +1012,7 @@ class Worker final : public Engine {
   std::vector<Outbox> outbox_ = std::vector<Outbox>(sh_.slots.size());
   unsigned flush_every_ = 32;
   static constexpr std::size_t kReceiveBatch = 32;
+  static constexpr unsigned kBurst = 8;  // events per look at the inbox and GVT (run())
   unsigned since_flush_ = 0;
   std::uint64_t idle_calls_ = 0;
   bool rolled_back_since_flush_ = false;

@@ -39,6 +39,10 @@ class ActorBase {
   // Not saved: the optimistic executor's checkpoint epoch in which this actor's state was last
   // saved. Kept here because the handler touches this cache line anyway.
   std::uint64_t saved_epoch_ = ~std::uint64_t{0};
+  // A trivially copyable state's place, as an offset from this base, and size (0: saved through
+  // the virtual functions): the executor copies such a state itself, with no call and no stream.
+  std::uint32_t trivial_offset_ = 0;
+  std::uint32_t trivial_bytes_ = 0;
 };
 
 template <class State>
@@ -48,6 +52,15 @@ class Actor : public ActorBase {
   State state{};
 
   static constexpr bool kTriviallySaved = std::is_trivially_copyable_v<State>;
+
+  Actor() {
+    if constexpr (kTriviallySaved && sizeof(State) > 0) {
+      trivial_offset_ = static_cast<std::uint32_t>(
+          reinterpret_cast<const std::byte*>(&state) -
+          reinterpret_cast<const std::byte*>(static_cast<const ActorBase*>(this)));
+      trivial_bytes_ = static_cast<std::uint32_t>(sizeof(State));
+    }
+  }
 
   void save_state(StateWriter& w) const final {
     if constexpr (kTriviallySaved) {
