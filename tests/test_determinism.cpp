@@ -343,7 +343,7 @@ phold::Params throttle_params() {
   return p;
 }
 
-// The pending events alone need actors * 96 bytes (one 96-byte block each: 0.375 MB here), and
+// The pending events alone need actors * 128 bytes (one 128-byte block each: 0.5 MB here), and
 // annihilated events linger in the pending sets until they surface, so a budget only a little
 // above that makes a threaded run give up ("memory budget exhausted") depending on timing. With
 // real threads the test uses 4x the live pending memory (throttles at start-up, must finish); the

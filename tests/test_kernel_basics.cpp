@@ -391,9 +391,9 @@ TEST(EventPool, OneWayTrafficBetweenThreadsStaysBounded) {
   cv.notify_one();
   consumer.join();
   for (Event* e : back) producer_pool.release(e);
-  // At most ~9,000 96-byte blocks are in flight (handoff, the consumer's batch, the producer's
-  // batch) and the consumer keeps at most surplus_bound (10,922) free: about 30 slabs of 64 KiB
-  // in all. Without the depot it would be ~590.
+  // At most ~9,000 128-byte blocks are in flight (handoff, the consumer's batch, the producer's
+  // batch) and the consumer keeps at most surplus_bound (8,192) free: about 34 slabs of 64 KiB
+  // in all. Without the depot it would be ~780.
   EXPECT_LE(producer_pool.reserved_bytes(), 48 * EventPool::kSlabBytes);
   // The way back (1,562 blocks of 264 bytes) piles up in the producer until its surplus bound
   // (1 MiB of that class); the consumer carves at most that much, and a slab more.
@@ -409,14 +409,23 @@ TEST(EventPool, SizeClassesAlignmentAndAccounting) {
   EXPECT_EQ(EventPool::block_bytes(0), 64u);
   EXPECT_EQ(EventPool::class_of(64 - sizeof(Event)), 0);
   EXPECT_EQ(EventPool::class_of(65 - sizeof(Event)), 1);
-  EXPECT_EQ(EventPool::block_bytes(1), 96u);
-  EXPECT_EQ(EventPool::class_of(96 - sizeof(Event)), 1);
-  EXPECT_EQ(EventPool::class_of(97 - sizeof(Event)), 2);
-  EXPECT_EQ(EventPool::class_of(128 - sizeof(Event)), 2);
-  EXPECT_EQ(EventPool::class_of(129 - sizeof(Event)), 3);
-  EXPECT_EQ(EventPool::block_bytes(3), 192u);
-  EXPECT_EQ(EventPool::class_of(4096), 13);  // sizeof(Event) + 4096 -> 6144
-  EXPECT_EQ(EventPool::block_bytes(13), 6144u);
+  EXPECT_EQ(EventPool::block_bytes(1), 128u);  // no 96-byte class: blocks are whole lines
+  EXPECT_EQ(EventPool::class_of(128 - sizeof(Event)), 1);
+  EXPECT_EQ(EventPool::class_of(129 - sizeof(Event)), 2);
+  EXPECT_EQ(EventPool::block_bytes(2), 192u);
+  EXPECT_EQ(EventPool::class_of(192 - sizeof(Event)), 2);
+  EXPECT_EQ(EventPool::class_of(193 - sizeof(Event)), 3);
+  EXPECT_EQ(EventPool::block_bytes(3), 256u);
+  EXPECT_EQ(EventPool::block_bytes(4), 384u);
+  EXPECT_EQ(EventPool::class_of(4096), 12);  // sizeof(Event) + 4096 -> 6144
+  EXPECT_EQ(EventPool::block_bytes(12), 6144u);
+  for (int c = 0; c < EventPool::kClasses; ++c) {  // whole cache lines, growing by at most 2x
+    EXPECT_EQ(EventPool::block_bytes(c) % 64, 0u) << c;
+    if (c > 0) {
+      EXPECT_GT(EventPool::block_bytes(c), EventPool::block_bytes(c - 1));
+      EXPECT_LE(EventPool::block_bytes(c), 2 * EventPool::block_bytes(c - 1));
+    }
+  }
   for (std::size_t p = 0; p < 100000; p += 37) {  // the smallest class that fits, 16-aligned
     const int c = EventPool::class_of(p);
     EXPECT_GE(EventPool::block_bytes(c), sizeof(Event) + p);

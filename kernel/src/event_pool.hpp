@@ -1,8 +1,14 @@
-// Pooled event storage: size classes 64, 96, 128, 192, 256, 384, ... bytes (steps of 1.5x and 4/3x,
-// so a small message wastes little: PHOLD's 72-byte event takes a 96-byte block) carved from slabs,
-// recycled LIFO so the next allocation gets the most recently freed (cache-warm) block. One pool
-// per worker thread, no locks. Memory is reused for the whole run and returned only when the pools
-// die (all together, at the end of a run).
+// Pooled event storage: size classes of whole cache lines, 64, 128, 192, 256, 384, 512, 768, ...
+// bytes (steps of 1.5x and 4/3x past 128), carved from slabs, recycled LIFO so the next
+// allocation gets the most recently freed (cache-warm) block. One pool per worker thread, no
+// locks. Memory is reused for the whole run and returned only when the pools die (all together,
+// at the end of a run).
+//
+// Whole lines, not the 96-byte class the scheme would put between 64 and 128: in 96-byte blocks
+// every other event's header straddles two lines, and two neighbouring blocks share one, which
+// the threaded modes turn into false sharing once blocks move between workers' pools. PHOLD's
+// 72-byte events in 128-byte blocks ran 7% faster at T=1 and 5% at T=2 (interleaved, 8 pairs),
+// for a third more memory per small event.
 //
 // A block joins the free list of the pool that releases it, whoever carved it: the releasing
 // worker has just read the event, so the block is in its cache, and reusing it there costs no
@@ -34,16 +40,17 @@
 
 namespace uavwarp::detail {
 
-// Bytes in a block of size class cls: 64, 96, 128, 192, ... (EventPool::block_bytes).
+// Bytes in a block of size class cls: 64, 128, 192, 256, 384, ... (EventPool::block_bytes).
 constexpr std::size_t size_class_bytes(int cls) noexcept {
-  return (cls % 2 == 0 ? std::size_t{64} : std::size_t{96}) << (cls / 2);
+  if (cls == 0) return 64;
+  return (cls % 2 == 1 ? std::size_t{128} : std::size_t{192}) << ((cls - 1) / 2);
 }
 
 class EventPool {
  public:
   static constexpr std::size_t kMinBlock = 64;  // header only
   static_assert(size_class_bytes(0) == kMinBlock);
-  static constexpr int kClasses = 40;  // up to 32 MiB per event
+  static constexpr int kClasses = 40;  // up to 64 MiB per event
   static constexpr std::size_t kSlabBytes = std::size_t{1} << 16;
 
   // Surplus blocks shared by the pools of one run: per class, chains of chain_length(class)
@@ -80,10 +87,11 @@ class EventPool {
   static int class_of(std::size_t payload) noexcept {
     const std::size_t total = sizeof(Event) + payload;
     if (total <= kMinBlock) return 0;
-    // 2^(b-1) < total <= 2^b; the class below 2^b is 3 * 2^(b-2).
+    if (total <= 2 * kMinBlock) return 1;
+    // 2^(b-1) < total <= 2^b (b >= 8): 2^b is class 2(b-7)+1, the class below it, 3 * 2^(b-2).
     const int b = static_cast<int>(std::bit_width(total - 1));
-    const int even = 2 * (b - 6);
-    return (std::size_t{3} << (b - 2)) >= total ? even - 1 : even;
+    const int pow2 = 2 * (b - 7) + 1;
+    return (std::size_t{3} << (b - 2)) >= total ? pow2 - 1 : pow2;
   }
   // A table: the pending-set accounting asks on every push and pop.
   static constexpr std::size_t block_bytes(int cls) noexcept { return kBlockBytes[cls]; }
@@ -145,8 +153,10 @@ class EventPool {
   static std::size_t chain_length(int cls) noexcept { return surplus_bound(cls) / 2; }
 
  private:
+  // Out of line, both: they are rare, and inlined they kept release() itself from being inlined
+  // into the loops that free events (fossil collection: a call per event).
   // The most recently freed blocks: walking them reads lines this core has just written.
-  void give_to_depot(int cls) {
+  [[gnu::noinline]] void give_to_depot(int cls) {
     const std::size_t n = chain_length(cls);
     Event* head = free_[cls];
     Event* tail = head;
@@ -159,7 +169,7 @@ class EventPool {
     c.chains.push_back({head, tail});
   }
 
-  void take_from_depot(int cls) {
+  [[gnu::noinline]] void take_from_depot(int cls) {
     Depot::Class& c = depot_->classes_[cls];
     Depot::Chain chain;
     {
