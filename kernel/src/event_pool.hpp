@@ -6,9 +6,10 @@
 //
 // Whole lines, not the 96-byte class the scheme would put between 64 and 128: in 96-byte blocks
 // every other event's header straddles two lines, and two neighbouring blocks share one, which
-// the threaded modes turn into false sharing once blocks move between workers' pools. PHOLD's
-// 72-byte events in 128-byte blocks ran 7% faster at T=1 and 5% at T=2 (interleaved, 8 pairs),
-// for a third more memory per small event.
+// the threaded modes turn into false sharing once blocks move between workers' pools. On the
+// PHOLD reference load (72-byte events, 6 interleaved pairs) 128-byte blocks were 2% faster
+// sequentially and 1% in lock-step and optimistic T=1, and T=2 moved within the noise; a small
+// event takes a third more memory.
 //
 // A block joins the free list of the pool that releases it, whoever carved it: the releasing
 // worker has just read the event, so the block is in its cache, and reusing it there costs no
