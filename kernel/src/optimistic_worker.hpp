@@ -32,18 +32,13 @@ constexpr EventKey kMinKey{-kInf, 0, 0, 0};
 
 using Index = std::uint64_t;
 
-// What an anti-message needs, in 32 bytes: the key's sender is the actor of the processed event
-// that sent it, so it is not stored. `twin` is the positive itself: while the sending event can
-// still roll back, the positive is uncommitted (its time is at or after the sender's, which is at
-// or after GVT) and has had no other anti-message, so it is alive wherever it sits, and only
-// its receiver, which handles the anti-message, touches it.
-struct SentRecord {
-  Time time;
-  std::uint64_t seq;
-  Event* twin;
-  std::uint32_t gen;
-  ActorId dst;
-};
+// What an anti-message needs is the positive itself: while the sending event can still roll
+// back, the positive is uncommitted (its time is at or after the sender's, which is at or after
+// GVT) and has had no other anti-message, so it is alive wherever it sits. The sender reads only
+// its key and destination, which nobody writes after the send; its receiver, which handles the
+// anti-message, is the only one to change it. (A 32-byte copy of key and destination per send
+// cost more than the rare read of another core's line on rollback.)
+using SentRecord = Event*;
 
 struct StateRecord {
   Index bytes_begin;
@@ -221,7 +216,7 @@ class Worker final : public Engine {
   Event* allocate(std::size_t payload) override { return pool_.allocate(payload); }
 
   void send(Event* e, Time) override {
-    if (!in_init_) cur_lp_->sent.push_back({e->key_.time, e->key_.seq, e, e->key_.gen, e->dst_});
+    if (!in_init_) cur_lp_->sent.push_back(e);
     route(e);
   }
 
@@ -643,7 +638,7 @@ class Worker final : public Engine {
     Index sent_end = lp.sent.end();
     for (Index i = end; i-- > first;) {
       ProcessedEntry& pe = lp.processed[i];
-      for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s], pe.ev->dst_);
+      for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s]);
       sent_end = pe.sent_begin;
       push_pending(pe.ev);
       ++lp.stats.rolled_back;
@@ -675,11 +670,11 @@ class Worker final : public Engine {
     lp.lvt = first > lp.processed.begin() ? lp.processed[first - 1].ev->key_ : lp.freed_key;
   }
 
-  void send_anti(const SentRecord& s, ActorId src) {
+  void send_anti(Event* twin) {
     Event* a = pool_.allocate(0);
-    a->key_ = EventKey{s.time, s.gen, src, s.seq};
-    a->dst_ = s.dst;
-    a->twin_ = s.twin;
+    a->key_ = twin->key_;
+    a->dst_ = twin->dst_;
+    a->twin_ = twin;
     a->flags_ = Event::kAnti;
     ++anti_messages_;
     route(a);
