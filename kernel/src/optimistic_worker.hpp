@@ -340,6 +340,8 @@ class Worker final : public Engine {
     while (!heap_.empty()) pool_.release(heap_.pop());
     for (Event* e : deferred_) pool_.release(e);
     deferred_.clear();
+    for (Event* e : staged_) pool_.release(e);
+    staged_.clear();
     for (Event* e : take_inbox()) pool_.release(e);
     for (Outbox& o : outbox_) {
       for (Event* e = o.head; e != nullptr;) {
@@ -406,12 +408,25 @@ class Worker final : public Engine {
   }
 
   void drain() {
+    // What the other workers sent is handled one drain after it is taken from the rings: taking
+    // it asks for the events' lines (the other core wrote them), and by the next drain, a burst
+    // of events later, they have arrived, where handling them at once stalled on the first.
+    // Until handled they count as in transit, as in the ring: neither received (so no GVT round
+    // can complete without them) nor pending. The step-by-step harness (flush_every_ == 1)
+    // handles them at once.
+    for (Event* e : staged_) {
+      account_receipt(e);
+      receive(e);
+    }
+    staged_.clear();
     for_each_received([&](Event* const* batch, std::size_t n) {
-      // Ask for the whole batch's header lines (and PHOLD-sized payloads) first: the other core
-      // wrote them, and fetched one by one their transfers would not overlap.
       for (std::size_t i = 0; i < n; ++i) {
         __builtin_prefetch(batch[i]);
         __builtin_prefetch(reinterpret_cast<const std::byte*>(batch[i]) + 64);
+      }
+      if (flush_every_ > 1) {
+        staged_.insert(staged_.end(), batch, batch + n);
+        return;
       }
       for (std::size_t i = 0; i < n; ++i) {
         account_receipt(batch[i]);
@@ -974,6 +989,7 @@ class Worker final : public Engine {
   EventPool pool_;
   PendingSet heap_;
   std::vector<Event*> deferred_;
+  std::vector<Event*> staged_;  // taken from the rings, handled at the next drain
   std::vector<std::unique_ptr<Lp>> lps_;
   std::optional<Handoff> spare_;  // last round's empty handoff, kept for the next
   StateReader reader_;
