@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <string>
 
 #include "test_support.hpp"
@@ -177,6 +178,38 @@ TEST(TimeWarp, SendsToAnotherWorkerWaitForAFlushAndAGvtCutFlushesThem) {
   for (Event* e : in) h.w(1).deliver(e);
   h.run_to_end();
   EXPECT_EQ(m->executed(1).size(), 1u);
+  expect_like_sequential(h, *m, ref);
+}
+
+TEST(TimeWarp, ATakenMessageIsHandledAtTheNextDrainAndHoldsGvtBackUntilThen) {
+  auto make = [] {
+    auto m = std::make_unique<ScriptModel>(2);
+    m->init(0, {kSelf, 1.0, 1});
+    m->on(1, {{1, 1.0, 2}});  // A@1 (worker 0) -> B@2 (worker 1)
+    return m;
+  };
+  auto rm = make();
+  const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 2, 3.5));
+  auto m = make();
+  Harness h(*m, options(Mode::optimistic, 2, 2, 3.5));
+  h.w(0).set_flush_every(32);  // batching, as in a threaded run: worker 1 stages what it takes
+  h.w(1).set_flush_every(32);
+  ASSERT_TRUE(h.w(0).step());
+  h.w(0).maybe_start_round();
+  h.w(0).gvt_step();  // cuts: B@2 goes into the ring, counted as sent before the cut
+  h.w(1).gvt_step();  // cuts with nothing pending
+  h.w(1).drain();     // takes B@2 and asks for its lines; not handled yet
+  EXPECT_FALSE(h.w(1).step());
+  h.w(0).try_complete(1);
+  EXPECT_EQ(h.cluster.sh.done_round.load(), 0u);  // B@2 is still in transit: no GVT yet
+  EXPECT_EQ(h.gvt(), -std::numeric_limits<double>::infinity());
+  h.w(1).drain();  // handles it: an old-colour receipt after the cut
+  h.w(0).try_complete(1);
+  EXPECT_EQ(h.cluster.sh.done_round.load(), 1u);
+  EXPECT_EQ(h.gvt(), 2.0);
+  ASSERT_TRUE(h.w(1).step());
+  EXPECT_EQ(m->executed(1).size(), 1u);
+  h.run_to_end();
   expect_like_sequential(h, *m, ref);
 }
 
