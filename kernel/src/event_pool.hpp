@@ -154,9 +154,10 @@ class EventPool {
   static std::size_t chain_length(int cls) noexcept { return surplus_bound(cls) / 2; }
 
  private:
-  // Out of line, both: they are rare, and inlined they kept release() itself from being inlined
-  // into the loops that free events (fossil collection: a call per event).
-  // The most recently freed blocks: walking them reads lines this core has just written.
+  // Both depot paths are out of line: they are rare, and inlined they kept release() itself from
+  // being inlined into the loops that free events (fossil collection: a call per event).
+
+  // Gives away the most recently freed blocks: walking them reads lines this core just wrote.
   [[gnu::noinline]] void give_to_depot(int cls) {
     const std::size_t n = chain_length(cls);
     Event* head = free_[cls];

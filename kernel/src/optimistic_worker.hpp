@@ -410,7 +410,7 @@ class Worker final : public Engine {
   void drain() {
     // What the other workers sent is handled one drain after it is taken from the rings: taking
     // it asks for the events' lines (the other core wrote them), and by the next drain, a burst
-    // of events later, they have arrived, where handling them at once stalled on the first.
+    // of events later, they have arrived; handled at once, the first of them stalled.
     // Until handled they count as in transit, as in the ring: neither received (so no GVT round
     // can complete without them) nor pending. The step-by-step harness (flush_every_ == 1)
     // handles them at once.
