@@ -224,27 +224,51 @@ Sample run_once(const std::string& path, const Overrides& ov, bool twin, unsigne
   return bench::run_in_child<Sample>(timeout, [&](Sample& s) { child_work(path, ov, twin, s); });
 }
 
-// Runs R repetitions of one configuration; the first failure ends it (the rest would fail too).
-Row measure(const std::string& scenario, Mode mode, unsigned threads, unsigned lps,
-            const Overrides& ov, const Options& o) {
+// One configuration of a scenario, and the samples of its repetitions so far.
+struct Config {
+  Mode mode;
+  unsigned threads, lps;
+  Overrides ov;
+  std::vector<Sample> samples;
+  std::string error;  // the first failure ends a configuration (the rest would fail too)
+};
+
+// Runs R rounds of every configuration, one repetition of each per round (as bench_phold does),
+// so that a drift in the machine's speed hits every configuration alike instead of the ones that
+// happened to run during it.
+void run_interleaved(const std::string& scenario, std::vector<Config>& configs, const Options& o) {
+  for (int i = 0; i < o.reps; ++i)
+    for (Config& c : configs) {
+      if (!c.error.empty()) continue;
+      const Sample s = run_once(config_path(o, scenario), c.ov, false, o.timeout);
+      if (!s.ok)
+        c.error = s.error;
+      else
+        c.samples.push_back(s);
+    }
+}
+
+// The medians of one configuration's repetitions.
+Row summarize(const std::string& scenario, const Config& cfg) {
   Row r;
-  r.scenario = scenario, r.mode = to_string(mode), r.threads = threads, r.lps = lps;
+  r.scenario = scenario, r.mode = to_string(cfg.mode), r.threads = cfg.threads, r.lps = cfg.lps;
+  if (!cfg.error.empty()) {
+    r.note = cfg.error, r.committed = 0;
+    return r;
+  }
+  const std::size_t reps = cfg.samples.size();
   std::vector<double> evps, wall, eff, rb, rolled, processed, share, per_kev, lp_med, lp_mean,
       lp_max, spread;
   // Per type (in the kernel's order, type id; a type first seen in a later repetition comes last),
   // its counts in each repetition; a type missing from a repetition had no rollbacks in it.
   std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> causes;
-  for (int i = 0; i < o.reps; ++i) {
-    const Sample s = run_once(config_path(o, scenario), ov, false, o.timeout);
-    if (!s.ok) {
-      r.note = s.error, r.committed = 0;
-      return r;
-    }
+  for (std::size_t i = 0; i < reps; ++i) {
+    const Sample& s = cfg.samples[i];
     if (i > 0 && s.fingerprint != r.fingerprint) r.note += "fingerprint differs between reps; ";
     if (s.gvt_violations > 0) r.note += "gvt_violations " + std::to_string(s.gvt_violations) + "; ";
     if (s.causes_truncated && i == 0) r.note += "more than 64 rollback causes; ";
     r.threads = s.threads, r.lps = s.lps, r.committed = s.committed, r.fingerprint = s.fingerprint;
-    if (mode == Mode::optimistic) r.chi = s.chi ? std::to_string(s.chi) : "auto";
+    if (cfg.mode == Mode::optimistic) r.chi = s.chi ? std::to_string(s.chi) : "auto";
     const double p = static_cast<double>(s.processed), c = static_cast<double>(s.committed);
     evps.push_back(s.evps), wall.push_back(s.wall), eff.push_back(s.efficiency);
     rb.push_back(static_cast<double>(s.rollbacks));
@@ -259,9 +283,8 @@ Row measure(const std::string& scenario, Mode mode, unsigned threads, unsigned l
       auto it = std::find_if(causes.begin(), causes.end(),
                              [&](const auto& e) { return e.first == cause.type; });
       if (it == causes.end()) it = causes.insert(causes.end(), {cause.type, {}});
-      it->second.resize(static_cast<std::size_t>(o.reps), {0.0, 0.0});
-      it->second[static_cast<std::size_t>(i)] = {static_cast<double>(cause.primary),
-                                                 static_cast<double>(cause.secondary)};
+      it->second.resize(reps, {0.0, 0.0});
+      it->second[i] = {static_cast<double>(cause.primary), static_cast<double>(cause.secondary)};
     }
     r.rss_mb = std::max(r.rss_mb, s.rss_mb);  // a peak: the worst repetition's
   }
@@ -270,7 +293,7 @@ Row measure(const std::string& scenario, Mode mode, unsigned threads, unsigned l
   r.rb_share = median(share), r.rb_per_kev = median(per_kev);
   r.lp_rb_median = median(lp_med), r.lp_rb_mean = median(lp_mean), r.lp_rb_max = median(lp_max);
   // max/median is defined only if the median LP rolled back in every repetition.
-  r.lp_spread = spread.size() == static_cast<std::size_t>(o.reps) ? median(spread) : 0.0;
+  r.lp_spread = spread.size() == reps ? median(spread) : 0.0;
   for (const auto& [type, v] : causes) {
     std::vector<double> prim, sec;
     for (const auto& [a, b] : v) prim.push_back(a), sec.push_back(b);
@@ -365,29 +388,40 @@ void bench_scenario(const std::string& scenario, const Options& o, std::FILE* cs
                 config_path(o, scenario).c_str(), twin.mnt, twin_wall);
   }
   auto wants = [&](Mode m) { return std::count(o.modes.begin(), o.modes.end(), m) > 0; };
-  std::optional<Row> seq;
-  if (wants(Mode::sequential)) {
+  std::vector<Config> configs;
+  auto add = [&](Mode mode, unsigned t, unsigned lps) {
     Overrides ov = extra;
-    for (auto& k : kernel_overrides(Mode::sequential, 1, 0)) ov.push_back(k);
-    seq = measure(scenario, Mode::sequential, 1, 1, overrides_for(o, ov), o);
-    report(*seq, csv, o.reps);
-    if (seq->committed == 0) seq.reset();
-  }
-
+    for (auto& k : kernel_overrides(mode, t, lps)) ov.push_back(k);
+    configs.push_back({mode, t, lps, overrides_for(o, ov), {}, {}});
+  };
+  if (wants(Mode::sequential)) add(Mode::sequential, 1, 0);
   for (Mode mode : {Mode::lockstep, Mode::optimistic}) {
     if (!wants(mode)) continue;
     for (unsigned lps : o.lps)
-      for (unsigned t : o.threads) {
-        Overrides ov = extra;
-        for (auto& k : kernel_overrides(mode, t, lps)) ov.push_back(k);
-        Row r = measure(scenario, mode, t, lps, overrides_for(o, ov), o);
-        if (seq && r.committed > 0) {
-          r.ratio = r.evps / seq->evps, r.mem_ratio = r.rss_mb / seq->rss_mb;
-          if (r.fingerprint != seq->fingerprint) r.note += "FINGERPRINT DIFFERS FROM SEQUENTIAL";
-        }
-        report(r, csv, o.reps);
-        if (mode == Mode::optimistic) optimistic_rows.push_back(r);
-      }
+      for (unsigned t : o.threads) add(mode, t, lps);
+  }
+  run_interleaved(scenario, configs, o);
+
+  std::optional<Row> seq;
+  const Config* seq_cfg = nullptr;
+  for (const Config& c : configs) {
+    Row r = summarize(scenario, c);
+    if (c.mode == Mode::sequential) {
+      r.lps = 1;
+      report(r, csv, o.reps);
+      if (r.committed > 0) seq = r, seq_cfg = &c;
+      continue;
+    }
+    if (seq && r.committed > 0) {
+      // The median of the per-round ratios: each against the sequential run of its own round.
+      std::vector<double> paired;
+      for (std::size_t i = 0; i < c.samples.size() && i < seq_cfg->samples.size(); ++i)
+        paired.push_back(c.samples[i].evps / seq_cfg->samples[i].evps);
+      r.ratio = median(paired), r.mem_ratio = r.rss_mb / seq->rss_mb;
+      if (r.fingerprint != seq->fingerprint) r.note += "FINGERPRINT DIFFERS FROM SEQUENTIAL";
+    }
+    report(r, csv, o.reps);
+    if (c.mode == Mode::optimistic) optimistic_rows.push_back(r);
   }
   // What `uavwarp run configs/NAME.toml --stats-json F` must report too: the same scenario.
   if (seq)
