@@ -288,9 +288,7 @@ void bench_load(const Load& load, const Options& o, std::FILE* csv, std::vector<
     Series& se = series[k];
     Row& r = se.row;
     if (k > 0 && seq && r.committed > 0) {
-      std::vector<double> paired;
-      for (std::size_t i = 0; i < se.evps.size(); ++i) paired.push_back(se.evps[i] / seq->evps[i]);
-      r.ratio = median(paired), r.mem_ratio = r.rss_mb / seq->row.rss_mb;
+      r.ratio = bench::paired_median(se.evps, seq->evps), r.mem_ratio = r.rss_mb / seq->row.rss_mb;
       if (r.fingerprint != seq->row.fingerprint) r.note += "FINGERPRINT DIFFERS FROM SEQUENTIAL";
     }
     report(r, csv, o.reps);

@@ -248,6 +248,12 @@ void run_interleaved(const std::string& scenario, std::vector<Config>& configs, 
     }
 }
 
+std::vector<double> evps_of(const Config& c) {
+  std::vector<double> v;
+  for (const Sample& s : c.samples) v.push_back(s.evps);
+  return v;
+}
+
 // The medians of one configuration's repetitions.
 Row summarize(const std::string& scenario, const Config& cfg) {
   Row r;
@@ -413,11 +419,8 @@ void bench_scenario(const std::string& scenario, const Options& o, std::FILE* cs
       continue;
     }
     if (seq && r.committed > 0) {
-      // The median of the per-round ratios: each against the sequential run of its own round.
-      std::vector<double> paired;
-      for (std::size_t i = 0; i < c.samples.size() && i < seq_cfg->samples.size(); ++i)
-        paired.push_back(c.samples[i].evps / seq_cfg->samples[i].evps);
-      r.ratio = median(paired), r.mem_ratio = r.rss_mb / seq->rss_mb;
+      r.ratio = bench::paired_median(evps_of(c), evps_of(*seq_cfg));
+      r.mem_ratio = r.rss_mb / seq->rss_mb;
       if (r.fingerprint != seq->fingerprint) r.note += "FINGERPRINT DIFFERS FROM SEQUENTIAL";
     }
     report(r, csv, o.reps);

@@ -114,6 +114,14 @@ Sample run_in_child(unsigned timeout, Work&& work) {
   return s;
 }
 
+// The median of a[i] / b[i]: each repetition of a configuration against the baseline's
+// repetition of the same round (the drivers interleave their repetitions by round).
+inline double paired_median(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> r;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) r.push_back(a[i] / b[i]);
+  return median(r);
+}
+
 // How fast each core runs a fixed arithmetic loop right now, in millions of iterations per second,
 // measured with this thread pinned to it in turn. On a shared virtual machine the cores need not
 // run at the same speed, nor at the same speed for long (on the development VM one core was

@@ -154,16 +154,18 @@ TEST(TimeWarp, AntiMessageBeforeItsPositiveAnnihilatesIt) {
 
 // ---- batched sends between workers ----
 
+// A@1 on worker 0 sends B@2 to worker 1 (one LP each); the run ends at 3.5.
+std::unique_ptr<ScriptModel> cross_worker_model() {
+  auto m = std::make_unique<ScriptModel>(2);
+  m->init(0, {kSelf, 1.0, 1});
+  m->on(1, {{1, 1.0, 2}});
+  return m;
+}
+
 TEST(TimeWarp, SendsToAnotherWorkerWaitForAFlushAndAGvtCutFlushesThem) {
-  auto make = [] {
-    auto m = std::make_unique<ScriptModel>(2);
-    m->init(0, {kSelf, 1.0, 1});
-    m->on(1, {{1, 1.0, 2}});  // A@1 (worker 0) -> B@2 (worker 1)
-    return m;
-  };
-  auto rm = make();
+  auto rm = cross_worker_model();
   const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 2, 3.5));
-  auto m = make();
+  auto m = cross_worker_model();
   Harness h(*m, options(Mode::optimistic, 2, 2, 3.5));
   h.w(0).set_flush_every(32);
   ASSERT_TRUE(h.w(0).step());
@@ -182,15 +184,9 @@ TEST(TimeWarp, SendsToAnotherWorkerWaitForAFlushAndAGvtCutFlushesThem) {
 }
 
 TEST(TimeWarp, ATakenMessageIsHandledAtTheNextDrainAndHoldsGvtBackUntilThen) {
-  auto make = [] {
-    auto m = std::make_unique<ScriptModel>(2);
-    m->init(0, {kSelf, 1.0, 1});
-    m->on(1, {{1, 1.0, 2}});  // A@1 (worker 0) -> B@2 (worker 1)
-    return m;
-  };
-  auto rm = make();
+  auto rm = cross_worker_model();
   const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 2, 3.5));
-  auto m = make();
+  auto m = cross_worker_model();
   Harness h(*m, options(Mode::optimistic, 2, 2, 3.5));
   h.w(0).set_flush_every(32);  // batching, as in a threaded run: worker 1 stages what it takes
   h.w(1).set_flush_every(32);

@@ -30,12 +30,18 @@ inline std::size_t record_span(std::uint32_t len) {
   return sizeof(RecordHeader) + ((len + 7u) & ~std::size_t{7});
 }
 
+// Writes a record (header, then h.len bytes of data) at `at`, which has record_span(h.len) bytes;
+// the padding is left as it was.
+inline void write_record(std::byte* at, const RecordHeader& h, const std::byte* data) {
+  std::memcpy(at, &h, sizeof h);
+  if (h.len) std::memcpy(at + sizeof h, data, h.len);
+}
+
 inline void append_record(std::vector<std::byte>& buf, const RecordHeader& h,
                           const std::byte* data) {
   const std::size_t at = buf.size();
-  buf.resize(at + record_span(h.len));
-  std::memcpy(buf.data() + at, &h, sizeof h);
-  if (h.len) std::memcpy(buf.data() + at + sizeof h, data, h.len);
+  buf.resize(at + record_span(h.len));  // zero padding: batches leave the process
+  write_record(buf.data() + at, h, data);
 }
 
 // A run of records in key order.

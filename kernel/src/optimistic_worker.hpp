@@ -222,9 +222,7 @@ class Worker final : public Engine {
 
   void emit(ChannelId ch, std::span<const std::byte> bytes) override {
     const RecordHeader h{*cur_key_, cur_actor_, ch, 0, static_cast<std::uint32_t>(bytes.size())};
-    std::byte* p = cur_lp_->out.append(record_span(h.len));
-    std::memcpy(p, &h, sizeof h);
-    if (h.len) std::memcpy(p + sizeof h, bytes.data(), h.len);
+    write_record(cur_lp_->out.append(record_span(h.len)), h, bytes.data());
   }
 
   void fail(std::string message) override {
