@@ -183,6 +183,37 @@ TEST(TimeWarp, SendsToAnotherWorkerWaitForAFlushAndAGvtCutFlushesThem) {
   expect_like_sequential(h, *m, ref);
 }
 
+// A@1 sends `n` events to B (worker 1), at 2, 3, ...: a burst for one destination.
+std::unique_ptr<ScriptModel> burst_model(unsigned n) {
+  auto m = std::make_unique<ScriptModel>(2);
+  m->init(0, {kSelf, 1.0, 1});
+  std::vector<Send> sends;
+  for (unsigned i = 0; i < n; ++i) sends.push_back({1, 1.0 + i, 2});
+  m->on(1, sends);
+  return m;
+}
+
+TEST(TimeWarp, AFullBatchForOneWorkerGoesOutWithoutWaitingForTheFlush) {
+  constexpr unsigned kBatch = uavwarp::detail::optimistic::Worker::kFlushMessages;
+  for (const unsigned n : {kBatch - 1, kBatch, kBatch + 5}) {
+    SCOPED_TRACE(n);
+    auto rm = burst_model(n);
+    const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 2, 100.0));
+    auto m = burst_model(n);
+    Harness h(*m, options(Mode::optimistic, 2, 2, 100.0));
+    h.w(0).set_flush_every(1000);               // the event-count bound never comes into it
+    ASSERT_TRUE(h.w(0).step());                 // A@1 sends the burst
+    EXPECT_EQ(h.w(0).unflushed(), n % kBatch);  // whole batches went out at once
+    const std::vector<Event*> in = h.w(1).take_inbox();
+    ASSERT_EQ(in.size(), n - n % kBatch);
+    for (std::size_t i = 0; i < in.size(); ++i) EXPECT_EQ(in[i]->key_.time, 2.0 + i);  // in order
+    for (Event* e : in) h.w(1).deliver(e);
+    h.run_to_end();
+    EXPECT_EQ(m->executed(1).size(), n);
+    expect_like_sequential(h, *m, ref);
+  }
+}
+
 TEST(TimeWarp, ATakenMessageIsHandledAtTheNextDrainAndHoldsGvtBackUntilThen) {
   auto rm = cross_worker_model();
   const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 2, 3.5));

@@ -272,22 +272,37 @@ class Worker final : public Engine {
   }
 
   // Messages to other workers wait in a per-destination chain and go out as one published batch
-  // every flush_every_ events, or at once after a rollback (anti-messages), at a GVT cut and
-  // whenever this worker waits. 1 sends every message at once (the step-by-step tests). What a
-  // full ring cannot take stays in the chain, in order, for the next flush.
+  // when kFlushMessages wait for one destination or flush_every_ events have run, and at once
+  // after a rollback (anti-messages), at a GVT cut and whenever this worker waits. 1 sends every
+  // message at once (the step-by-step tests). What a full ring cannot take stays in the chain, in
+  // order, for the next flush.
+  //
+  // Why batches this large: every publish moves the ring's tail line and its last, partly
+  // written, slot line to the other core and back (about 200 ns each way here). Published every
+  // 32 events, a batch on the PHOLD reference load at 2 threads held 4 messages and cost about
+  // two such transfers per four messages. 32 messages fill four slot lines; the 256-event bound
+  // keeps a sparse destination's messages from waiting long, since waiting raises the chance
+  // that they arrive as stragglers.
+  static constexpr unsigned kFlushMessages = 32;  // per destination
   void set_flush_every(unsigned n) { flush_every_ = std::max(1u, n); }
   void flush_sends() {
     since_flush_ = 0;
-    for (std::size_t w = 0; w < outbox_.size(); ++w) {
-      Outbox& o = outbox_[w];
-      if (o.head == nullptr) continue;
-      SpscRing& ring = *sh_.slots[w].inbox[id_];
-      Event* e = o.head;
-      while (e != nullptr && ring.push(e)) e = e->next_.load(std::memory_order_relaxed);
-      ring.publish();
-      o.head = e;
-      if (e == nullptr) o.tail = nullptr;
+    for (std::size_t w = 0; w < outbox_.size(); ++w) flush_to(w);
+  }
+  void flush_to(std::size_t w) {
+    Outbox& o = outbox_[w];
+    if (o.head == nullptr) return;
+    SpscRing& ring = *sh_.slots[w].inbox[id_];
+    Event* e = o.head;
+    unsigned left = o.count;
+    while (e != nullptr && ring.push(e)) {
+      e = e->next_.load(std::memory_order_relaxed);
+      --left;
     }
+    ring.publish();
+    o.head = e;
+    o.count = left;
+    if (e == nullptr) o.tail = nullptr;
   }
 
   // Executes the next allowed event, if any.
@@ -392,7 +407,7 @@ class Worker final : public Engine {
     else
       o.head = e;
     o.tail = e;
-    if (flush_every_ == 1) flush_sends();
+    if (flush_every_ == 1 || ++o.count >= kFlushMessages) flush_to(w);
   }
 
   void push_pending(Event* e) {
@@ -818,15 +833,19 @@ class Worker final : public Engine {
     return m;
   }
 
-  // A worker that waits only for the slowest worker to catch up (the adaptive lead) starts a GVT
-  // round only every 64th time it idles: rounds started back to back cost the busy worker a cut
-  // and a fossil collection each, and the hint it waits for needs no round. One that waits for
-  // GVT itself (nothing pending, end time, window, throttle) starts one whenever none is running.
+  // A worker that waits only for the slowest worker to catch up (the adaptive lead) needs no GVT
+  // round: the hint it waits for is published without one, and the busy workers start rounds
+  // every gvt_interval_ events of their own. Rounds it started cost the busy worker a cut and a
+  // fossil collection each: a worker held one lead ahead idles between single events, and when
+  // it started a round every 64th idle call, the PHOLD reference load at 2 threads ran 16,000 to
+  // 54,000 rounds instead of 6,400. It starts one only when it has waited long enough to sleep
+  // (every 256th call in a row). One that waits for GVT itself (nothing pending, end time,
+  // window, throttle) starts one whenever none is running.
   void idle(unsigned& spins) {
     flush_sends();
     if (adaptive_) refresh_hints();
     const bool needs_gvt = heap_.empty() || !allowed_by_gvt(heap_.top_time());
-    if (needs_gvt || (idle_calls_++ & 63) == 0) maybe_start_round();
+    if (needs_gvt || (spins & 255) == 255) maybe_start_round();
     if (my_round_ > sh_.done_round.load(std::memory_order_acquire)) try_complete(my_round_);
     ++spins;
     if (spins < 64) return;
@@ -1017,13 +1036,13 @@ class Worker final : public Engine {
   struct Outbox {
     Event* head = nullptr;
     Event* tail = nullptr;
+    unsigned count = 0;  // events in the chain
   };
   std::vector<Outbox> outbox_ = std::vector<Outbox>(sh_.slots.size());
-  unsigned flush_every_ = 32;
+  unsigned flush_every_ = 256;
   static constexpr std::size_t kReceiveBatch = 32;
   static constexpr unsigned kBurst = 8;  // events per look at the inbox and GVT (run())
   unsigned since_flush_ = 0;
-  std::uint64_t idle_calls_ = 0;
   bool rolled_back_since_flush_ = false;
 
   Time end_ = 0;
