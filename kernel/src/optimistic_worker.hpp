@@ -560,11 +560,19 @@ class Worker final : public Engine {
     slowest_ = m;
   }
 
-  // AIMD on the lead allowed over the slowest worker: shrink while more than 1% of the work since
-  // the last adjustment was rolled back, grow otherwise. The unit is how far GVT moves while this
-  // worker processes gvt_interval_ events, measured over at least a quarter of that many events.
-  // (A unit of "GVT progress per round" shrank whenever a waiting worker started rounds back to
-  // back, and a smaller lead made it wait more: a spiral that left a core idle.)
+  // AIMD on the lead allowed over the slowest worker: halve it while more than 1% of the work
+  // since the last adjustment was rolled back, grow it by an eighth of a unit otherwise, between
+  // a quarter of a unit and 64 units. The unit is how far GVT moves while this worker processes
+  // gvt_interval_ events, measured over at least a quarter of that many events. (A unit of "GVT
+  // progress per round" shrank whenever a waiting worker started rounds back to back, and a
+  // smaller lead made it wait more: a spiral that left a core idle.)
+  //
+  // Why these steps: with one core shared with another busy process, each worker is descheduled
+  // for a time slice now and then, and the other runs ahead by its whole lead meanwhile. With
+  // ×0.75 and +0.5 between 1 and 64 units, the lead grew back to several units between two such
+  // slices (a few thousand events), and the PHOLD reference load at 2 threads rolled back a third
+  // of its work and ran 1.7 to 1.9 times slower than with these steps; on an unshared machine both
+  // settings gave the same speed.
   void adapt_lead(double g) {
     if (!adaptive_ || !std::isfinite(g)) return;
     if (std::isfinite(lead_gvt_)) {  // else the first finite GVT: only the starting point
@@ -575,7 +583,7 @@ class Worker final : public Engine {
         gvt_step_ = gvt_step_ > 0 ? 0.8 * gvt_step_ + 0.2 * unit : unit;
       }
       lead_units_ =
-          rb * 100 > p ? std::max(1.0, lead_units_ * 0.75) : std::min(64.0, lead_units_ + 0.5);
+          rb * 100 > p ? std::max(0.25, lead_units_ * 0.5) : std::min(64.0, lead_units_ + 0.125);
       lead_ = gvt_step_ > 0 ? lead_units_ * gvt_step_ : kInf;
     }
     lead_gvt_ = g, lead_processed_ = processed_, lead_rolled_back_ = rolled_back_;
@@ -1025,7 +1033,7 @@ class Worker final : public Engine {
   bool adaptive_ = false;
   double slowest_ = -kInf;  // slowest worker's hint
   double lead_ = kInf;      // allowed lead over it
-  double lead_units_ = 2.0;
+  double lead_units_ = 1.0;
   double gvt_step_ = 0.0;  // smoothed GVT progress per gvt_interval_ events of this worker
   double lead_gvt_ = -kInf;
   std::uint64_t lead_processed_ = 0;
