@@ -347,7 +347,8 @@ TEST(TimeWarp, RollbackAcrossCheckpointIntervalCoastsForward) {
       ASSERT_FALSE(h.w(0).step());
       opt::Lp& lp = h.lp(0);
       for (opt::Index i = 0; i < 10; ++i) EXPECT_EQ(lp.processed[i].checkpoint, i % 4 == 0) << i;
-      EXPECT_EQ(lp.states.size(), 3u);  // one actor, one record per checkpoint
+      for (opt::Index i = 0; i < 10; ++i)  // one actor: one snapshot per checkpoint
+        EXPECT_EQ(lp.processed[i].saved, i % 4 == 0) << i;
 
       h.w(0).drain();
       const std::uint64_t first = static_cast<std::uint64_t>(std::floor(at));  // A's events < at

@@ -40,20 +40,21 @@ using Index = std::uint64_t;
 // cost more than the rare read of another core's line on rollback.)
 using SentRecord = Event*;
 
-struct StateRecord {
-  Index bytes_begin;
-  std::uint64_t send_seq;
-  std::uint64_t rng_counter;
-  ActorId actor;
-  std::uint32_t len;
-};
-
+// One processed event and what undoing it needs. An event saves its actor's state when it is
+// that actor's first in a checkpoint epoch, at most once, so the snapshot's record lives here
+// rather than in a log of its own: one record written per event instead of two (an entry of 32
+// bytes and a state record of 40, in two logs, before).
 struct ProcessedEntry {
   Event* ev;
   Index sent_begin;      // first SentRecord of this event
-  Index log_begin;       // first StateRecord saved for this event
+  Index bytes_begin;     // the LP's state bytes before this event: its snapshot starts here
   Index out_begin : 63;  // first output byte of this event
-  Index checkpoint : 1;  // a checkpoint epoch starts here (in out_begin's spare bit: 32 bytes)
+  Index checkpoint : 1;  // a checkpoint epoch starts here (in out_begin's spare bit)
+  // Valid when saved: the actor's send sequence, RNG counter and snapshot length before the event.
+  std::uint64_t send_seq;
+  std::uint64_t rng_counter;
+  std::uint32_t state_len;
+  bool saved;
 };
 
 // Rollbacks by the type of the event that caused them. The table spans all of MsgType so that no
@@ -82,7 +83,6 @@ struct alignas(64) Lp {
   explicit Lp(LpId i) : id(i) {}
 
   Log<ProcessedEntry> processed;
-  Log<StateRecord> states;
   Log<std::byte> state_bytes;
   Log<SentRecord> sent;
   EventKey lvt = kMinKey;
@@ -602,8 +602,9 @@ class Worker final : public Engine {
     return nullptr;
   }
 
-  void save_state(Lp& lp, ActorBase& a) {
-    StateRecord r{lp.state_bytes.end(), a.send_seq_, a.rng_.counter(), a.id(), 0};
+  void save_state(Lp& lp, ActorBase& a, ProcessedEntry& pe) {
+    pe.send_seq = a.send_seq_;
+    pe.rng_counter = a.rng_.counter();
     if (a.trivial_bytes_ != 0) {
       std::memcpy(lp.state_bytes.append(a.trivial_bytes_),
                   reinterpret_cast<const std::byte*>(&a) + a.trivial_offset_, a.trivial_bytes_);
@@ -613,18 +614,18 @@ class Worker final : public Engine {
       if (!scratch_.empty())
         std::memcpy(lp.state_bytes.append(scratch_.size()), scratch_.data(), scratch_.size());
     }
-    r.len = static_cast<std::uint32_t>(lp.state_bytes.end() - r.bytes_begin);
-    lp.states.push_back(r);
+    pe.state_len = static_cast<std::uint32_t>(lp.state_bytes.end() - pe.bytes_begin);
+    pe.saved = true;
     a.saved_epoch_ = lp.epoch;
   }
 
-  void restore_state(Lp& lp, const StateRecord& r) {
-    ActorBase& a = *actors_[r.actor];
+  void restore_state(Lp& lp, const ProcessedEntry& r) {
+    ActorBase& a = *actors_[r.ev->dst_];
     if (a.trivial_bytes_ != 0) {
       std::memcpy(reinterpret_cast<std::byte*>(&a) + a.trivial_offset_,
                   lp.state_bytes.at_ptr(r.bytes_begin), a.trivial_bytes_);
     } else {
-      reader_.reset(lp.state_bytes.at_ptr(r.bytes_begin), r.len);
+      reader_.reset(lp.state_bytes.at_ptr(r.bytes_begin), r.state_len);
       a.restore_state(reader_);
     }
     a.send_seq_ = r.send_seq;
@@ -636,7 +637,7 @@ class Worker final : public Engine {
       ++gvt_violations_;  // GVT promised nothing below it would run again
     ActorBase& a = *actors_[e->dst_];
     Lp& lp = *sh_.lp_ptr[a.lp_];
-    ProcessedEntry pe{e, lp.sent.end(), lp.states.end(), lp.out.end(), 0};
+    ProcessedEntry pe{e, lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0, false};
     if (lp.force_ckpt || lp.since_ckpt >= lp.chi) {
       pe.checkpoint = true;
       lp.epoch = lp.processed.end();
@@ -644,7 +645,7 @@ class Worker final : public Engine {
       lp.force_ckpt = false;
     }
     ++lp.since_ckpt;
-    if (a.saved_epoch_ != lp.epoch) save_state(lp, a);
+    if (a.saved_epoch_ != lp.epoch) save_state(lp, a, pe);
     cur_lp_ = &lp;
     cur_key_ = &e->key_;
     cur_actor_ = e->dst_;
@@ -686,12 +687,12 @@ class Worker final : public Engine {
 
     Index c = first;
     while (!lp.processed[c].checkpoint) --c;  // the first live entry is always a checkpoint
-    const Index rec_end = lp.states.end();
-    const Index cut = f.log_begin;
-    for (Index r = rec_end; r-- > lp.processed[c].log_begin;) restore_state(lp, lp.states[r]);
-    for (Index r = cut; r < rec_end; ++r) actors_[lp.states[r].actor]->saved_epoch_ = kNoEpoch;
-    lp.state_bytes.truncate(cut < rec_end ? lp.states[cut].bytes_begin : lp.state_bytes.end());
-    lp.states.truncate(cut);
+    // Newest first, so that each actor ends with its earliest snapshot since the checkpoint.
+    for (Index i = end; i-- > c;)
+      if (lp.processed[i].saved) restore_state(lp, lp.processed[i]);
+    for (Index i = first; i < end; ++i)
+      if (lp.processed[i].saved) actors_[lp.processed[i].ev->dst_]->saved_epoch_ = kNoEpoch;
+    lp.state_bytes.truncate(f.bytes_begin);
     if (lp.error && !(lp.error->first < f.ev->key_)) lp.error.reset();
     lp.processed.truncate(first);
 
@@ -836,8 +837,7 @@ class Worker final : public Engine {
     std::int64_t m = pool_.in_use();
     for (const auto& lp : lps_)
       m += static_cast<std::int64_t>(lp->processed.live_bytes() + lp->sent.live_bytes() +
-                                     lp->states.live_bytes() + lp->state_bytes.live_bytes() +
-                                     lp->out.live_bytes());
+                                     lp->state_bytes.live_bytes() + lp->out.live_bytes());
     return m;
   }
 
@@ -984,13 +984,10 @@ class Worker final : public Engine {
     if (keep < end) {
       const ProcessedEntry& k = lp.processed[keep];
       lp.sent.drop_front(k.sent_begin);
-      lp.state_bytes.drop_front(k.log_begin < lp.states.end() ? lp.states[k.log_begin].bytes_begin
-                                                              : lp.state_bytes.end());
-      lp.states.drop_front(k.log_begin);
+      lp.state_bytes.drop_front(k.bytes_begin);
     } else {
       lp.sent.drop_front(lp.sent.end());
       lp.state_bytes.drop_front(lp.state_bytes.end());
-      lp.states.drop_front(lp.states.end());
     }
     lp.processed.drop_front(keep);
   }
