@@ -343,23 +343,23 @@ phold::Params throttle_params() {
   return p;
 }
 
-// The pending events alone need actors * 128 bytes (one 128-byte block each: 0.5 MB here), and
+// The pending events alone need actors * 64 bytes (one 64-byte block each: 0.25 MB here), and
 // annihilated events linger in the pending sets until they surface, so a budget only a little
 // above that makes a threaded run give up ("memory budget exhausted") depending on timing. With
 // real threads the test uses 4x the live pending memory (throttles at start-up, must finish); the
-// deterministic harness, whose worker 0 runs far ahead, uses 2x and must throttle.
+// deterministic harness, whose worker 0 runs far ahead, uses 1.5x and must throttle.
 TEST(DeterminismKnobs, ThrottledRunFinishesWithSequentialFingerprint) {
   const phold::Params p = throttle_params();
   const RunStats ref = run_phold(p, options(Mode::sequential, 1, 1, 10.0, 1));
   RunOptions o = options(Mode::optimistic, 2, 64, 10.0, 1);
-  o.memory_mb = 2.0;
+  o.memory_mb = 1.0;
   o.gvt_interval = 256;
   const RunStats s = run_phold(p, o);
   EXPECT_EQ(s.fingerprint, ref.fingerprint);
   EXPECT_EQ(s.events_committed, ref.events_committed);
   EXPECT_EQ(s.gvt_violations, 0u);
   RecordProperty("throttle_rounds", std::to_string(s.throttle_rounds));
-  o.memory_mb = 0.75;
+  o.memory_mb = 0.375;
   for (unsigned ratio : {8u, 32u}) {
     const auto r = run_phold_skewed(p, o, {ratio, 4});
     ASSERT_TRUE(r.finished) << r.failure;

@@ -452,7 +452,7 @@ TEST(EventPool, SizeClassesAlignmentAndAccounting) {
   EXPECT_EQ(pool.allocate(1400), big);  // 1064 and 1464 bytes: both 1536-byte blocks
   // A fresh block is fully reset.
   EXPECT_EQ(big->flags_, 0);
-  EXPECT_EQ(big->twin_, nullptr);
+  EXPECT_EQ(big->key_, uavwarp::EventKey{});  // the free-list link overlaid its first bytes
   pool.release(big);
   pool.release(s2);
   pool.release(b2);

@@ -118,7 +118,7 @@ TEST(TimeWarp, AntiMessageBeforeItsPositiveAnnihilatesIt) {
   ASSERT_EQ(in.size(), 2u);
   ASSERT_FALSE(in[0]->flags_ & Event::kAnti);  // per-sender FIFO: the positive first
   ASSERT_TRUE(in[1]->flags_ & Event::kAnti);
-  ASSERT_EQ(in[1]->twin_, in[0]);
+  ASSERT_EQ(in[1]->twin(), in[0]);
   ASSERT_EQ(in[0]->key_.time, 3.0);
 
   h.w(0).deliver(in[1]);  // the anti first: its twin was never seen, nothing to roll back

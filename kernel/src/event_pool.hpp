@@ -7,9 +7,10 @@
 // Whole lines, not the 96-byte class the scheme would put between 64 and 128: in 96-byte blocks
 // every other event's header straddles two lines, and two neighbouring blocks share one, which
 // the threaded modes turn into false sharing once blocks move between workers' pools. On the
-// PHOLD reference load (72-byte events, 6 interleaved pairs) 128-byte blocks were 2% faster
-// sequentially and 1% in lock-step and optimistic T=1, and T=2 moved within the noise; a small
-// event takes a third more memory.
+// PHOLD reference load (72-byte events then, 6 interleaved pairs) 128-byte blocks were 2% faster
+// sequentially and 1% in lock-step and optimistic T=1, and T=2 moved within the noise. Since the
+// header shrank to 48 bytes (no link field, no twin pointer: see event.hpp), a PHOLD event is 56
+// bytes and takes one 64-byte block: 2.5% faster in every mode (6 interleaved pairs).
 //
 // A block joins the free list of the pool that releases it, whoever carved it: the releasing
 // worker has just read the event, so the block is in its cache, and reusing it there costs no
@@ -32,6 +33,7 @@
 #include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -55,7 +57,7 @@ class EventPool {
   static constexpr std::size_t kSlabBytes = std::size_t{1} << 16;
 
   // Surplus blocks shared by the pools of one run: per class, chains of chain_length(class)
-  // blocks linked through next_.
+  // blocks linked as on the free lists (link()).
   class Depot {
    public:
     Depot() = default;
@@ -105,7 +107,7 @@ class EventPool {
       e = free_[cls];
     }
     if (e != nullptr) [[likely]] {
-      free_[cls] = e->next_.load(std::memory_order_relaxed);
+      free_[cls] = link(e);
       --free_count_[cls];
     } else {
       e = refill(cls);
@@ -119,7 +121,7 @@ class EventPool {
   void release(Event* e) noexcept {
     const int cls = e->size_class_;
     in_use_ -= block_bytes(cls);
-    e->next_.store(free_[cls], std::memory_order_relaxed);
+    set_link(e, free_[cls]);
     free_[cls] = e;
     if (++free_count_[cls] > surplus_bound(cls) && depot_ != nullptr) [[unlikely]]
       give_to_depot(cls);
@@ -154,6 +156,18 @@ class EventPool {
   static std::size_t chain_length(int cls) noexcept { return surplus_bound(cls) / 2; }
 
  private:
+  // A free block's link to the next free block sits in its first bytes: nothing of the event is
+  // live there any more, and allocate() constructs a fresh one. (A link field in the header
+  // would have cost every event 8 bytes.)
+  static Event* link(const Event* b) noexcept {
+    Event* n;
+    std::memcpy(&n, static_cast<const void*>(b), sizeof n);
+    return n;
+  }
+  static void set_link(Event* b, Event* n) noexcept {
+    std::memcpy(static_cast<void*>(b), &n, sizeof n);
+  }
+
   // Both depot paths are out of line: they are rare, and inlined they kept release() itself from
   // being inlined into the loops that free events (fossil collection: a call per event).
 
@@ -162,9 +176,9 @@ class EventPool {
     const std::size_t n = chain_length(cls);
     Event* head = free_[cls];
     Event* tail = head;
-    for (std::size_t i = 1; i < n; ++i) tail = tail->next_.load(std::memory_order_relaxed);
-    free_[cls] = tail->next_.load(std::memory_order_relaxed);
-    tail->next_.store(nullptr, std::memory_order_relaxed);
+    for (std::size_t i = 1; i < n; ++i) tail = link(tail);
+    free_[cls] = link(tail);
+    set_link(tail, nullptr);
     free_count_[cls] -= n;
     Depot::Class& c = depot_->classes_[cls];
     std::lock_guard lock(c.mu);
@@ -180,7 +194,7 @@ class EventPool {
       chain = c.chains.back();
       c.chains.pop_back();
     }
-    chain.tail->next_.store(free_[cls], std::memory_order_relaxed);
+    set_link(chain.tail, free_[cls]);
     free_[cls] = chain.head;
     free_count_[cls] += chain_length(cls);
   }
@@ -195,7 +209,7 @@ class EventPool {
     const std::size_t n = slab / bs;
     for (std::size_t i = n; i-- > 1;) {
       auto* b = reinterpret_cast<Event*>(base + i * bs);
-      b->next_.store(free_[cls], std::memory_order_relaxed);
+      set_link(b, free_[cls]);
       free_[cls] = b;
     }
     free_count_[cls] += n - 1;

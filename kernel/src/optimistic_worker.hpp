@@ -271,10 +271,10 @@ class Worker final : public Engine {
     slot_.finished.store(true, std::memory_order_release);
   }
 
-  // Messages to other workers wait in a per-destination chain and go out as one published batch
+  // Messages to other workers wait in a per-destination outbox and go out as one published batch
   // when kFlushMessages wait for one destination or flush_every_ events have run, and at once
   // after a rollback (anti-messages), at a GVT cut and whenever this worker waits. 1 sends every
-  // message at once (the step-by-step tests). What a full ring cannot take stays in the chain, in
+  // message at once (the step-by-step tests). What a full ring cannot take stays in the outbox, in
   // order, for the next flush.
   //
   // Why batches this large: every publish moves the ring's tail line and its last, partly
@@ -291,18 +291,14 @@ class Worker final : public Engine {
   }
   void flush_to(std::size_t w) {
     Outbox& o = outbox_[w];
-    if (o.head == nullptr) return;
+    if (o.head == o.events.size()) return;
     SpscRing& ring = *sh_.slots[w].inbox[id_];
-    Event* e = o.head;
-    unsigned left = o.count;
-    while (e != nullptr && ring.push(e)) {
-      e = e->next_.load(std::memory_order_relaxed);
-      --left;
-    }
+    while (o.head < o.events.size() && ring.push(o.events[o.head])) ++o.head;
     ring.publish();
-    o.head = e;
-    o.count = left;
-    if (e == nullptr) o.tail = nullptr;
+    if (o.head == o.events.size()) {
+      o.events.clear();  // keeps its capacity: no allocation once warm
+      o.head = 0;
+    }
   }
 
   // Executes the next allowed event, if any.
@@ -339,8 +335,7 @@ class Worker final : public Engine {
   // Events sent to other workers and not yet flushed (tests look at this).
   std::size_t unflushed() const {
     std::size_t n = 0;
-    for (const Outbox& o : outbox_)
-      for (const Event* e = o.head; e != nullptr; e = e->next_.load(std::memory_order_relaxed)) ++n;
+    for (const Outbox& o : outbox_) n += o.events.size() - o.head;
     return n;
   }
 
@@ -357,12 +352,9 @@ class Worker final : public Engine {
     staged_.clear();
     for (Event* e : take_inbox()) pool_.release(e);
     for (Outbox& o : outbox_) {
-      for (Event* e = o.head; e != nullptr;) {
-        Event* next = e->next_.load(std::memory_order_relaxed);
-        pool_.release(e);
-        e = next;
-      }
-      o = {};
+      for (std::size_t i = o.head; i < o.events.size(); ++i) pool_.release(o.events[i]);
+      o.events.clear();
+      o.head = 0;
     }
     for (auto& lp : lps_) lp->processed.truncate(lp->processed.begin());
   }
@@ -401,13 +393,8 @@ class Worker final : public Engine {
     e->round_ = static_cast<std::uint32_t>(my_round_);
     ++sent_total_;
     Outbox& o = outbox_[w];
-    e->next_.store(nullptr, std::memory_order_relaxed);
-    if (o.tail != nullptr)
-      o.tail->next_.store(e, std::memory_order_relaxed);
-    else
-      o.head = e;
-    o.tail = e;
-    if (flush_every_ == 1 || ++o.count >= kFlushMessages) flush_to(w);
+    o.events.push_back(e);
+    if (flush_every_ == 1 || o.events.size() - o.head >= kFlushMessages) flush_to(w);
   }
 
   void push_pending(Event* e) {
@@ -498,7 +485,7 @@ class Worker final : public Engine {
   // In the last two cases it is only marked, and dropped where it is next met, so neither the
   // pending set nor the inbox is searched and no set of waiting anti-messages is kept.
   void receive_anti(Lp& lp, Event* anti) {
-    Event* twin = anti->twin_;
+    Event* twin = anti->twin();
     if (anti->key_ <= lp.lvt) {
       const Index i = first_at_or_after(lp, anti->key_);
       if (i < lp.processed.end() && lp.processed[i].ev == twin) {
@@ -708,10 +695,10 @@ class Worker final : public Engine {
   }
 
   void send_anti(Event* twin) {
-    Event* a = pool_.allocate(0);
+    Event* a = pool_.allocate(sizeof(Event*));
     a->key_ = twin->key_;
     a->dst_ = twin->dst_;
-    a->twin_ = twin;
+    a->set_twin(twin);
     a->flags_ = Event::kAnti;
     ++anti_messages_;
     route(a);
@@ -1038,10 +1025,9 @@ class Worker final : public Engine {
   std::uint64_t rolled_back_ = 0;
   unsigned hint_count_ = 0;
   std::size_t lazy_cancelled_ = 0;  // cancellations since the last purge
-  struct Outbox {
-    Event* head = nullptr;
-    Event* tail = nullptr;
-    unsigned count = 0;  // events in the chain
+  struct Outbox {                   // this worker's messages to one other worker, oldest first
+    std::vector<Event*> events;
+    std::size_t head = 0;  // events before it have gone out
   };
   std::vector<Outbox> outbox_ = std::vector<Outbox>(sh_.slots.size());
   unsigned flush_every_ = 256;

@@ -65,12 +65,12 @@ struct Event {
   }
 
   // ---- kernel fields ----
+  // 48 bytes, so that an event with up to 16 bytes of payload (PHOLD's, an anti-message) fills
+  // one 64-byte block: one cache line to move between cores, half the memory of a 128-byte one.
   enum Flags : std::uint8_t { kAnti = 1, kCancelled = 2 };
 
   EventKey key_;
-  Event* twin_ = nullptr;     // an anti-message's positive (optimistic mode, shared memory)
   std::uint64_t digest_ = 0;  // digest of the payload, taken at send (fingerprint input)
-  std::atomic<Event*> next_{nullptr};  // intrusive link: free lists and inter-worker inboxes
   ActorId dst_ = 0;
   std::uint32_t size_ = 0;  // payload bytes
   MsgType type_ = 0;
@@ -78,11 +78,21 @@ struct Event {
   std::uint8_t size_class_ = 0;  // owned by the EventPool
   std::uint32_t round_ = 0;      // GVT colour: the round in which it was sent
 
+  // An anti-message carries no model payload: its positive twin's address (optimistic mode,
+  // shared memory) sits where the payload would.
+  Event* twin() const noexcept {
+    Event* t;
+    std::memcpy(&t, payload_data(), sizeof t);
+    return t;
+  }
+  void set_twin(Event* t) noexcept { std::memcpy(payload_data(), &t, sizeof t); }
+
   std::byte* payload_data() noexcept { return reinterpret_cast<std::byte*>(this + 1); }
   const std::byte* payload_data() const noexcept {
     return reinterpret_cast<const std::byte*>(this + 1);
   }
 };
 static_assert(sizeof(Event) % kPayloadAlign == 0, "payload must start aligned");
+static_assert(sizeof(Event) == 48, "an event with a small payload fits one cache line");
 
 }  // namespace uavwarp
