@@ -7,6 +7,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <sstream>
 #include <string>
 
 #include "test_support.hpp"
@@ -238,6 +239,52 @@ TEST(TimeWarp, ATakenMessageIsHandledAtTheNextDrainAndHoldsGvtBackUntilThen) {
   EXPECT_EQ(m->executed(1).size(), 1u);
   h.run_to_end();
   expect_like_sequential(h, *m, ref);
+}
+
+// Worker 1 cuts round 2 on receiving a round-2 message before it has seen round 1 complete,
+// and round 2 completes too: it finds two rounds done at once, and must still commit round by
+// round, so that the profile has its rows for both.
+TEST(TimeWarp, AWorkerThatFindsTwoRoundsDoneAtOnceWritesProfileRowsForBoth) {
+  TempDir dir;
+  const std::string csv = (dir.path() / "profile.csv").string();
+  auto m = cross_worker_model();
+  RunOptions o = options(Mode::optimistic, 2, 2, 3.5);
+  o.profile_path = csv;
+  {
+    Harness h(*m, o);
+    h.w(0).maybe_start_round();
+    h.w(0).gvt_step();  // both cut round 1
+    h.w(1).gvt_step();
+    h.w(0).try_complete(1);
+    ASSERT_EQ(h.cluster.sh.done_round.load(), 1u);
+    h.w(0).gvt_step();  // worker 0 sees round 1 done and starts round 2; worker 1 has not looked
+    h.w(0).maybe_start_round();
+    h.w(0).gvt_step();
+    ASSERT_EQ(h.w(0).my_round(), 2u);
+    ASSERT_TRUE(h.w(0).step());  // A@1 sends B@2 in round 2's colour
+    h.w(1).drain();              // worker 1 cuts round 2 on receipt
+    ASSERT_EQ(h.w(1).my_round(), 2u);
+    h.w(0).try_complete(2);
+    ASSERT_EQ(h.cluster.sh.done_round.load(), 2u);
+    h.w(1).gvt_step();  // finds rounds 1 and 2 done
+    h.run_to_end();
+  }
+  std::vector<std::vector<std::uint64_t>> rounds(2);  // per worker, from its "worker" rows
+  std::istringstream in(slurp(csv));
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
+    ASSERT_EQ(f.size(), 11u) << line;
+    if (f[3] == "worker") rounds.at(std::stoul(f[5])).push_back(std::stoull(f[0]));
+  }
+  for (unsigned w = 0; w < 2; ++w) {
+    SCOPED_TRACE(w);
+    ASSERT_GE(rounds[w].size(), 2u);
+    for (std::size_t i = 0; i < rounds[w].size(); ++i) EXPECT_EQ(rounds[w][i], i + 1);
+  }
 }
 
 TEST(TimeWarp, AntiMessageAfterItsPendingPositiveCancelsIt) {

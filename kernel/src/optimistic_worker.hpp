@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -150,6 +151,11 @@ struct Shared {
   alignas(64) std::atomic<std::uint64_t> claimed{0};     // latest round whose result is claimed
   alignas(64) std::atomic<std::uint64_t> done_round{0};  // latest round completed
   std::atomic<double> gvt{-kInf};
+  // GVT of the latest rounds by round number (mod kGvtHistory): a worker that finds two or more
+  // rounds completed since it last looked still commits, and writes its profile rows, round by
+  // round. It cannot fall further behind than this: no round completes before it has cut it.
+  static constexpr std::uint64_t kGvtHistory = 64;
+  std::array<std::atomic<double>, kGvtHistory> gvt_history{};
   std::atomic<bool> throttled{false};
   std::atomic<bool> stop{false};
   std::atomic<std::uint64_t> throttle_rounds{0};
@@ -755,6 +761,13 @@ class Worker final : public Engine {
       try_complete(my_round_);
     const std::uint64_t done = sh_.done_round.load(std::memory_order_acquire);
     if (done > seen_round_) {
+      // Rounds this worker has not seen complete, oldest first (usually just `done`; on the UAV
+      // paper scenario at 2 threads one worker found two at once in 3% of the rounds, and its
+      // profile lacked their rows when only the latest was collected).
+      for (std::uint64_t r =
+               std::max(seen_round_ + 1, done - std::min(done, Shared::kGvtHistory - 1));
+           r < done; ++r)
+        fossil_collect(sh_.gvt_history[r % Shared::kGvtHistory].load(std::memory_order_relaxed), r);
       seen_round_ = done;
       gvt_ = sh_.gvt.load(std::memory_order_acquire);
       throttled_ = sh_.throttled.load(std::memory_order_relaxed);
@@ -790,6 +803,7 @@ class Worker final : public Engine {
       g = old;
     }
     update_throttle(mem, pending, g);
+    sh_.gvt_history[r % Shared::kGvtHistory].store(g, std::memory_order_relaxed);
     sh_.gvt.store(g, std::memory_order_release);
     sh_.done_round.store(r, std::memory_order_release);
   }
