@@ -153,7 +153,7 @@ struct Shared {
   std::atomic<double> gvt{-kInf};
   // GVT of the latest rounds by round number (mod kGvtHistory): a worker that finds two or more
   // rounds completed since it last looked still commits, and writes its profile rows, round by
-  // round. It cannot fall further behind than this: no round completes before it has cut it.
+  // round. A worker further behind than that (never seen) merges the older rounds into the next.
   static constexpr std::uint64_t kGvtHistory = 64;
   std::array<std::atomic<double>, kGvtHistory> gvt_history{};
   std::atomic<bool> throttled{false};
