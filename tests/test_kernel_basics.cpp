@@ -449,7 +449,7 @@ TEST(EventPool, SizeClassesAlignmentAndAccounting) {
   Event* b2 = pool.allocate(0);
   EXPECT_NE(b2, big);
   pool.release(big);
-  EXPECT_EQ(pool.allocate(1400), big);  // 1064 and 1464 bytes: both 1536-byte blocks
+  EXPECT_EQ(pool.allocate(1400), big);  // 1048 and 1448 bytes: both 1536-byte blocks
   // A fresh block is fully reset.
   EXPECT_EQ(big->flags_, 0);
   EXPECT_EQ(big->key_, uavwarp::EventKey{});  // the free-list link overlaid its first bytes

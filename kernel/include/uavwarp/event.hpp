@@ -1,7 +1,6 @@
 // Events: what travels between actors, and the total order the kernel executes them in.
 #pragma once
 
-#include <atomic>
 #include <cassert>
 #include <cstddef>
 #include <cstdint>
