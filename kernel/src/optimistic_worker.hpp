@@ -680,11 +680,14 @@ class Worker final : public Engine {
 
     Index c = first;
     while (!lp.processed[c].checkpoint) --c;  // the first live entry is always a checkpoint
-    // Newest first, so that each actor ends with its earliest snapshot since the checkpoint.
-    for (Index i = end; i-- > c;)
-      if (lp.processed[i].saved) restore_state(lp, lp.processed[i]);
-    for (Index i = first; i < end; ++i)
-      if (lp.processed[i].saved) actors_[lp.processed[i].ev->dst_]->saved_epoch_ = kNoEpoch;
+    // Newest first, so that each actor ends with its earliest snapshot since the checkpoint; an
+    // actor whose snapshot is undone must be saved again.
+    for (Index i = end; i-- > c;) {
+      const ProcessedEntry& pe = lp.processed[i];
+      if (!pe.saved) continue;
+      restore_state(lp, pe);
+      if (i >= first) actors_[pe.ev->dst_]->saved_epoch_ = kNoEpoch;
+    }
     lp.state_bytes.truncate(f.bytes_begin);
     if (lp.error && !(lp.error->first < f.ev->key_)) lp.error.reset();
     lp.processed.truncate(first);
@@ -761,18 +764,19 @@ class Worker final : public Engine {
       try_complete(my_round_);
     const std::uint64_t done = sh_.done_round.load(std::memory_order_acquire);
     if (done > seen_round_) {
-      // Rounds this worker has not seen complete, oldest first (usually just `done`; on the UAV
-      // paper scenario at 2 threads one worker found two at once in 3% of the rounds, and its
-      // profile lacked their rows when only the latest was collected).
-      for (std::uint64_t r =
-               std::max(seen_round_ + 1, done - std::min(done, Shared::kGvtHistory - 1));
-           r < done; ++r)
-        fossil_collect(sh_.gvt_history[r % Shared::kGvtHistory].load(std::memory_order_relaxed), r);
-      seen_round_ = done;
-      gvt_ = sh_.gvt.load(std::memory_order_acquire);
       throttled_ = sh_.throttled.load(std::memory_order_relaxed);
       bounded_ = window_ > 0 || throttled_ || adaptive_;
-      fossil_collect(gvt_, done);
+      // Every round completed since this worker last looked, oldest first, each with its own GVT
+      // from the history: usually just `done`, but on the UAV paper scenario at 2 threads one
+      // worker found two at once in 3% of the rounds (its profile lacked their rows when only the
+      // latest was collected). Read by round number, a row's GVT is its round's even when a newer
+      // round completes meanwhile (sh_.gvt, read here before, could already be that one's).
+      const std::uint64_t oldest = done >= Shared::kGvtHistory ? done - Shared::kGvtHistory + 1 : 1;
+      for (std::uint64_t k = std::max(seen_round_ + 1, oldest); k <= done; ++k) {
+        gvt_ = sh_.gvt_history[k % Shared::kGvtHistory].load(std::memory_order_relaxed);
+        fossil_collect(gvt_, k);
+      }
+      seen_round_ = done;
       adapt_lead(gvt_);
       if (!(gvt_ < end_) || sh_.fail_round.load(std::memory_order_acquire) <= done)
         finished_ = true;
