@@ -112,10 +112,13 @@ struct Handoff {
 struct alignas(64) WorkerSlot {
   // The inbox: inbox[p] carries worker p's messages to this worker (none for p == this one).
   std::vector<std::unique_ptr<SpscRing>> inbox;
+  // Roughly where this worker is: a throttle hint, not GVT. On a line of its own: it is written
+  // between GVT rounds, the line below only at a cut, and each write makes the other cores' next
+  // read a transfer.
+  alignas(64) std::atomic<double> lvt_hint{-kInf};
   alignas(64) std::atomic<std::uint64_t> reported{0};
   std::atomic<double> local_min{kInf};
   std::atomic<double> late_min{kInf};
-  std::atomic<double> lvt_hint{-kInf};  // roughly where this worker is: a throttle hint, not GVT
   std::atomic<std::uint64_t> sent_before_cut{0};
   std::atomic<std::uint64_t> recv_old{0};
   std::atomic<std::int64_t> mem_bytes{0};
@@ -309,7 +312,7 @@ class Worker final : public Engine {
 
   // Executes the next allowed event, if any.
   bool step() {
-    if (adaptive_ && (++hint_count_ & 31) == 0) refresh_hints();
+    if (adaptive_ && (++hint_count_ & (kHintEvery - 1)) == 0) refresh_hints();
     Event* e = next_event();
     if (e == nullptr) return false;
     process(e);
@@ -543,11 +546,20 @@ class Worker final : public Engine {
     return true;
   }
 
-  // Publishes where this worker is and reads where the slowest one is (every few events: the
-  // hint only steers optimism, correctness never depends on it).
+  // Publishes where this worker is and reads where the slowest one is, every kHintEvery events
+  // and whenever it waits: the hint only steers optimism, correctness never depends on it.
+  //
+  // Why every 256 events: each publish and each read of another worker's hint is a cache-line
+  // transfer between the cores once the other side has touched the line (about 200 ns here). At
+  // every 32 events that was a few percent of a PHOLD event; interleaved A/B runs of the
+  // reference load at 2 threads ran 5-6% faster at 256, and 128 and 1024 were no faster than 256.
+  static constexpr unsigned kHintEvery = 256;
   void refresh_hints() {
     const double mine = heap_.empty() ? kInf : heap_.top_time();
-    slot_.lvt_hint.store(mine, std::memory_order_relaxed);
+    if (mine != published_hint_) {  // a waiting worker calls this in a loop: dirty the line once
+      published_hint_ = mine;
+      slot_.lvt_hint.store(mine, std::memory_order_relaxed);
+    }
     double m = kInf;
     for (const auto& s : sh_.slots) m = std::min(m, s.lvt_hint.load(std::memory_order_relaxed));
     slowest_ = m;
@@ -1042,6 +1054,7 @@ class Worker final : public Engine {
   std::uint64_t lead_rolled_back_ = 0;
   std::uint64_t rolled_back_ = 0;
   unsigned hint_count_ = 0;
+  double published_hint_ = -kInf;   // the value last stored in slot_.lvt_hint
   std::size_t lazy_cancelled_ = 0;  // cancellations since the last purge
   struct Outbox {                   // this worker's messages to one other worker, oldest first
     std::vector<Event*> events;
