@@ -83,7 +83,16 @@ class EventPool {
     std::array<Class, kClasses> classes_;
   };
 
-  explicit EventPool(Depot* depot = nullptr) : depot_(depot) {}
+  // prefetch_next: each allocation asks for the next free block's line, which the next
+  // allocation reads (its link) and writes (the header). For the optimistic workers: their blocks
+  // come back in bulk at fossil collection, up to a GVT round after their events ran, and a
+  // worker running ahead of GVT allocates deeper into its list than it has freed, into blocks
+  // that have left the cache. Interleaved ABBA runs of the PHOLD reference load: optimistic T=2
+  // 7% faster, T=1 2%. The sequential and lock-step executors free each event as soon as it has
+  // run, so their next block is the one just freed, and there the prefetch made the sequential
+  // run 2-4% slower.
+  explicit EventPool(Depot* depot = nullptr, bool prefetch_next = false)
+      : depot_(depot), prefetch_next_(prefetch_next) {}
   EventPool(const EventPool&) = delete;
   EventPool& operator=(const EventPool&) = delete;
 
@@ -108,6 +117,7 @@ class EventPool {
     }
     if (e != nullptr) [[likely]] {
       free_[cls] = link(e);
+      if (prefetch_next_) __builtin_prefetch(free_[cls]);
       --free_count_[cls];
     } else {
       e = refill(cls);
@@ -225,6 +235,7 @@ class EventPool {
   std::array<Event*, kClasses> free_{};
   std::array<std::size_t, kClasses> free_count_{};
   Depot* depot_;
+  bool prefetch_next_;
   std::vector<std::unique_ptr<std::byte[], AlignedDelete>> slabs_;
   std::int64_t in_use_ = 0;
   std::size_t reserved_ = 0;
