@@ -313,12 +313,14 @@ TEST(ConfigTest, RunOptionsDefaults) {
   EXPECT_EQ(o.window, 0.0);
   EXPECT_EQ(o.memory_mb, 0.0);
   EXPECT_EQ(o.gvt_interval, 1024u);
+  EXPECT_TRUE(o.balance);
   const std::string l = c.listing();
   for (const char* line :
        {"end_time = 100.0  # default", "seed = 1  # default", "mode = \"sequential\"  # default",
         "threads = 1  # default", "lps = 0  # default", "partition = \"block\"  # default",
         "checkpoint_interval = 1  # default", "window = 0.0  # default",
-        "memory_mb = 0.0  # default", "gvt_interval = 1024  # default"})
+        "memory_mb = 0.0  # default", "gvt_interval = 1024  # default",
+        "balance = true  # default"})
     EXPECT_NE(l.find(line), std::string::npos) << line << "\n" << l;
   EXPECT_NE(l.find("[run]\nend_time"), std::string::npos) << l;
   EXPECT_NE(l.find("[kernel]\nmode"), std::string::npos) << l;
@@ -330,7 +332,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
       "[run]\nend_time = 20\nseed = 7\n"
       "[kernel]\nmode = \"optimistic\"\nthreads = 4\nlps = 16\npartition = \"round-robin\"\n"
       "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
-      "gvt_interval = 100\n");
+      "gvt_interval = 100\nbalance = false\n");
   const uavwarp::RunOptions o = uavwarp::read_run_options(c);
   EXPECT_EQ(o.end_time, 20.0);
   EXPECT_EQ(o.seed, 7u);
@@ -343,6 +345,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_FALSE(o.adaptive_window);
   EXPECT_EQ(o.memory_mb, 512.0);
   EXPECT_EQ(o.gvt_interval, 100u);
+  EXPECT_FALSE(o.balance);
   EXPECT_NO_THROW(c.check_unknown());
   EXPECT_EQ(c.listing().find("# default"), std::string::npos) << c.listing();
 }

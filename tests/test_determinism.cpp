@@ -70,6 +70,9 @@ RunOptions load_options(const Load& l, Mode mode, unsigned t, unsigned k, std::u
   // third seed without the adaptive lead (free-running workers: more rollback).
   if (seed % 2 == 0) o.gvt_interval = 64;
   if (seed % 3 == 0) o.adaptive_window = false;
+  // Half the seeds move an LP between workers every few GVT rounds, whatever the load (the
+  // balancer's path, exercised far more often than load differences would).
+  if (seed % 2 == 1) o.migrate_every = 2 + static_cast<unsigned>(seed % 5);
   return o;
 }
 
@@ -80,7 +83,7 @@ TEST_P(Determinism, EveryModeThreadCountLpCountAndChiAgree) {
   const Load load = GetParam()();
   const unsigned seeds = test_seeds(10);
   const bool lockstep_ok = load.params.lookahead > 0;
-  std::uint64_t rollbacks = 0, parallel_runs = 0;
+  std::uint64_t rollbacks = 0, parallel_runs = 0, migrations = 0;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     SCOPED_TRACE(std::string(load.name) + " seed " + std::to_string(seed));
     std::uint64_t received = 0;
@@ -109,6 +112,7 @@ TEST_P(Determinism, EveryModeThreadCountLpCountAndChiAgree) {
           EXPECT_EQ(s.events_processed, s.events_committed + s.events_rolled_back);
           if (s.threads >= 2) {
             rollbacks += s.rollbacks;
+            migrations += s.lp_migrations;
             ++parallel_runs;
           }
         }
@@ -116,7 +120,9 @@ TEST_P(Determinism, EveryModeThreadCountLpCountAndChiAgree) {
     }
   }
   RecordProperty("rollbacks_T2plus", std::to_string(rollbacks));
+  RecordProperty("lp_migrations", std::to_string(migrations));
   EXPECT_GT(parallel_runs, 0u);
+  EXPECT_GT(migrations, 0u) << load.name << ": no LP moved between workers";
   EXPECT_GT(rollbacks, 0u) << load.name << ": no optimistic run with T >= 2 rolled back";
 }
 
@@ -156,7 +162,7 @@ TEST_P(Determinism, SkewedHarnessRollsBackAndAgrees) {
 TEST_P(Determinism, RandomInterleavingsAgree) {
   const Load load = GetParam()();
   const unsigned seeds = test_seeds(10);
-  std::uint64_t rollbacks = 0;
+  std::uint64_t rollbacks = 0, migrations = 0;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     const RunStats ref = run_phold(load.params, load_options(load, Mode::sequential, 1, 1, seed));
     for (unsigned t : {2u, 3u, 4u}) {
@@ -174,10 +180,12 @@ TEST_P(Determinism, RandomInterleavingsAgree) {
       EXPECT_EQ(model.total_received(), ref.events_committed);
       EXPECT_EQ(s.gvt_violations, 0u);
       rollbacks += s.rollbacks;
+      migrations += s.lp_migrations;
     }
   }
   RecordProperty("rollbacks", std::to_string(rollbacks));
   EXPECT_GT(rollbacks, 0u);
+  EXPECT_GT(migrations, 0u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Loads, Determinism,

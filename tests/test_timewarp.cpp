@@ -54,7 +54,7 @@ TEST(TimeWarp, StragglerRollsBackProcessedEvents) {
     auto m = straggler_model(kind);
     Harness h(*m, options(Mode::optimistic, 2, 2, 3.5));
     ASSERT_EQ(h.setup.lp_of, (std::vector<LpId>{0, 1}));
-    ASSERT_EQ(h.cluster.sh.worker_of_lp, (std::vector<unsigned>{0, 1}));
+    ASSERT_EQ(h.cluster.owners(), (std::vector<unsigned>{0, 1}));
     for (int i = 0; i < 3; ++i) ASSERT_TRUE(h.w(0).step());
     EXPECT_FALSE(h.w(0).step());  // t = 4 is not before the end
     EXPECT_EQ(h.lp(0).processed.size(), 3u);
@@ -338,7 +338,7 @@ TEST(TimeWarp, CascadingSecondaryRollbacksAcrossLps) {
 
   auto m = cascade_model();
   Harness h(*m, options(Mode::optimistic, 5, 5, 10.0));
-  for (unsigned w = 0; w < 5; ++w) ASSERT_EQ(h.cluster.sh.worker_of_lp[w], w);
+  for (unsigned w = 0; w < 5; ++w) ASSERT_EQ(h.cluster.owners()[w], w);
   ASSERT_TRUE(h.w(0).step());  // A@1 (the straggler sits unread in worker 0's inbox)
   for (unsigned w = 1; w <= 3; ++w) {
     h.w(w).drain();

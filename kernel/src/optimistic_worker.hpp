@@ -99,6 +99,9 @@ struct alignas(64) Lp {
   Index commit_idx = 0;
   std::optional<std::pair<EventKey, std::string>> error;
   LpStats reported;  // stats at the last profile row
+  // The latest GVT round whose commit (and profile row) this LP has had: a worker it moves to
+  // skips the rounds its previous worker has already done for it.
+  std::uint64_t collected_round = 0;
 };
 
 // One worker's handoff to the commit thread for one GVT round (which round, and up to which GVT,
@@ -125,6 +128,8 @@ struct alignas(64) WorkerSlot {
   std::atomic<std::int64_t> pending_bytes{0};
   std::atomic<std::uint64_t> committed{0};
   std::atomic<std::uint64_t> processed{0};
+  std::atomic<std::uint64_t> idle_ns{0};   // time spent waiting so far (load balancing)
+  std::atomic<std::uint32_t> lp_count{0};  // LPs it holds
   std::atomic<bool> finished{false};
   // GVT of the latest round this worker has committed; its handoffs up to that round (if it had
   // anything to hand off) were queued before this was stored.
@@ -144,7 +149,10 @@ struct Shared {
 
   Setup& setup;
   std::vector<WorkerSlot> slots;
-  std::vector<unsigned> worker_of_lp;
+  // Which worker holds each LP. Read by every sender; written only by an LP's worker when it
+  // gives the LP away (Worker::give_away).
+  std::vector<std::atomic<unsigned>> worker_of_lp;
+  std::vector<std::unique_ptr<Lp>> lp_store;  // every LP, whichever worker holds it
   std::vector<Lp*> lp_ptr;
   Fingerprint fp;
   EventPool::Depot depot;  // outlives the workers' pools (declared before Cluster::workers)
@@ -159,6 +167,29 @@ struct Shared {
   // round. A worker further behind than that (never seen) merges the older rounds into the next.
   static constexpr std::uint64_t kGvtHistory = 64;
   std::array<std::atomic<double>, kGvtHistory> gvt_history{};
+  // Dynamic load balancing: at most one LP moves at a time. The worker completing a GVT round
+  // announces a move (fields, then round, both release); the LP's worker lets it go after it has
+  // committed that round (handed, then worker_of_lp); the receiving worker takes it into its set
+  // before it commits any later round, then clears round.
+  struct Migration {
+    std::atomic<std::uint64_t> round{0};  // announced at this round; 0: none in flight
+    std::atomic<LpId> lp{0};
+    std::atomic<unsigned> from{0};
+    std::atomic<unsigned> to{0};
+    std::atomic<Lp*> handed{nullptr};
+  };
+  alignas(64) Migration migration;
+  std::atomic<std::uint64_t> migrations{0};
+  // The balancer's window, touched only by the worker completing a round (rounds complete one
+  // after another); atomics so that the hand-over between those workers is plain to see.
+  std::atomic<std::uint64_t> balance_round{0};
+  std::atomic<std::int64_t> balance_wall_ns{0};
+  std::vector<std::atomic<std::uint64_t>> balance_idle_ns =
+      std::vector<std::atomic<std::uint64_t>>(slots.size());
+  std::vector<std::atomic<std::uint64_t>> balance_processed =
+      std::vector<std::atomic<std::uint64_t>>(slots.size());
+  std::atomic<std::int64_t> balance_candidate{-1};  // from * threads + to seen in the last window
+
   std::atomic<bool> throttled{false};
   std::atomic<bool> stop{false};
   std::atomic<std::uint64_t> throttle_rounds{0};
@@ -214,11 +245,13 @@ class Worker final : public Engine {
     if (!causes_) throw std::bad_alloc();
     bounded_ = window_ > 0 || adaptive_;
     message_log_ = setup_.message_log;
+    balance_ = o.balance && sh.setup.threads > 1;
+    migrate_every_ = o.migrate_every;
   }
 
-  void add_lp(std::unique_ptr<Lp> lp) {
+  void add_lp(Lp* lp) {
     lp->chi = adaptive_chi_ ? 1 : setup_.options.checkpoint_interval;
-    lps_.push_back(std::move(lp));
+    lps_.push_back(lp);
   }
 
   // Engine --------------------------------------------------------------------------------------
@@ -264,10 +297,20 @@ class Worker final : public Engine {
       gvt_step();
       if (finished_) break;
       if (!step()) {
+        if (idle_spins == 0) {
+          idle_since_ = std::chrono::steady_clock::now();
+          idling_ = true;
+        }
         idle(idle_spins);
         continue;
       }
-      idle_spins = 0;
+      if (idle_spins != 0) {
+        idle_ns_ += static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                   std::chrono::steady_clock::now() - idle_since_)
+                                                   .count());
+        idling_ = false;
+        idle_spins = 0;
+      }
       // A few more events before the next look at the inbox and the GVT round: both cost a
       // handful of loads each, a share of a PHOLD event, and a message or a round noticed a few
       // events later changes nothing but how much may roll back. A deferred event (a local
@@ -350,10 +393,8 @@ class Worker final : public Engine {
 
   // Returns every event this worker still holds to a pool. Called on all workers before any is
   // destroyed: events move between workers, so a block may belong to another worker's slab.
+  // (The LPs' processed events: release_processed, once per LP, whichever worker holds it.)
   void release_all() {
-    for (auto& lp : lps_)
-      for (Index i = lp->processed.begin(); i < lp->processed.end(); ++i)
-        pool_.release(lp->processed[i].ev);
     while (!heap_.empty()) pool_.release(heap_.pop());
     for (Event* e : deferred_) pool_.release(e);
     deferred_.clear();
@@ -365,10 +406,15 @@ class Worker final : public Engine {
       o.events.clear();
       o.head = 0;
     }
-    for (auto& lp : lps_) lp->processed.truncate(lp->processed.begin());
+  }
+  void release_processed(Lp& lp) {
+    for (Index i = lp.processed.begin(); i < lp.processed.end(); ++i)
+      pool_.release(lp.processed[i].ev);
+    lp.processed.truncate(lp.processed.begin());
   }
 
-  std::vector<std::unique_ptr<Lp>>& lps() { return lps_; }
+  const std::vector<Lp*>& lps() const { return lps_; }
+  std::uint64_t migrations_given() const { return given_; }
   const EventPool& pool() const { return pool_; }
   std::uint64_t anti_messages() const { return anti_messages_; }
   std::uint64_t primary() const { return primary_; }
@@ -388,7 +434,7 @@ class Worker final : public Engine {
       return;
     }
     const LpId l = setup_.lp_of[e->dst_];
-    const unsigned w = sh_.worker_of_lp[l];
+    const unsigned w = sh_.worker_of_lp[l].load(std::memory_order_acquire);
     if (w == id_) {
       const Lp& d = *sh_.lp_ptr[l];
       // Safe to enqueue at once unless it rolls the LP back or is an anti-message: those go
@@ -399,6 +445,13 @@ class Worker final : public Engine {
         deferred_.push_back(e);
       return;
     }
+    send_remote(e, w);
+  }
+
+  // To another worker's inbox, through the outbox. Writes only the event's colour and reads
+  // nothing of it: an event forwarded after its LP moved may at that moment be marked cancelled
+  // (flags_) by the LP's new worker, which received the anti-message first.
+  void send_remote(Event* e, unsigned w) {
     e->round_ = static_cast<std::uint32_t>(my_round_);
     ++sent_total_;
     Outbox& o = outbox_[w];
@@ -473,7 +526,13 @@ class Worker final : public Engine {
   }
 
   void receive(Event* e) {
-    Lp& lp = lp_of(e);
+    const LpId l = setup_.lp_of[e->dst_];
+    const unsigned owner = sh_.worker_of_lp[l].load(std::memory_order_acquire);
+    if (owner != id_) [[unlikely]] {  // its LP has moved to another worker: pass it on unread
+      send_remote(e, owner);
+      return;
+    }
+    Lp& lp = *sh_.lp_ptr[l];
     if (e->flags_ & Event::kAnti) {
       receive_anti(lp, e);
       return;
@@ -493,11 +552,18 @@ class Worker final : public Engine {
   // The anti-message names its twin: processed (roll back to it), pending, or not yet received.
   // In the last two cases it is only marked, and dropped where it is next met, so neither the
   // pending set nor the inbox is searched and no set of waiting anti-messages is kept.
+  //
+  // The twin is found by address among the processed events of its key: there may be two. An
+  // event forwarded after its LP moved overtakes nothing, but the sender's next messages go to
+  // the new worker directly, so a rolled-back sender's re-sent positive (the same key) can arrive
+  // and run before the anti-message of the first one, which took the longer way.
   void receive_anti(Lp& lp, Event* anti) {
     Event* twin = anti->twin();
     if (anti->key_ <= lp.lvt) {
-      const Index i = first_at_or_after(lp, anti->key_);
-      if (i < lp.processed.end() && lp.processed[i].ev == twin) {
+      Index i = first_at_or_after(lp, anti->key_);
+      const Index end = lp.processed.end();
+      while (i < end && lp.processed[i].ev != twin && lp.processed[i].ev->key_ == anti->key_) ++i;
+      if (i < end && lp.processed[i].ev == twin) {
         ++secondary_;
         ++causes_[twin->type_].secondary;
         rollback(lp, i);  // back in the pending set now
@@ -757,6 +823,13 @@ class Worker final : public Engine {
     slot_.pending_bytes.store(pending_bytes_, std::memory_order_relaxed);
     slot_.committed.store(committed_, std::memory_order_relaxed);
     slot_.processed.store(processed_, std::memory_order_relaxed);
+    std::uint64_t idle = idle_ns_;
+    if (idling_)
+      idle += static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                             std::chrono::steady_clock::now() - idle_since_)
+                                             .count());
+    slot_.idle_ns.store(idle, std::memory_order_relaxed);
+    slot_.lp_count.store(static_cast<std::uint32_t>(lps_.size()), std::memory_order_relaxed);
     my_round_ = r;
     slot_.reported.store(r, std::memory_order_release);
   }
@@ -783,12 +856,17 @@ class Worker final : public Engine {
       // worker found two at once in 3% of the rounds (its profile lacked their rows when only the
       // latest was collected). Read by round number, a row's GVT is its round's even when a newer
       // round completes meanwhile (sh_.gvt, read here before, could already be that one's).
+      // A round after a move to this worker waits until the LP has arrived (a few events later:
+      // its worker lets it go as soon as it has committed the move's round).
       const std::uint64_t oldest = done >= Shared::kGvtHistory ? done - Shared::kGvtHistory + 1 : 1;
+      const std::uint64_t seen = seen_round_;
       for (std::uint64_t k = std::max(seen_round_ + 1, oldest); k <= done; ++k) {
+        if (!take_arrived_lp(k)) break;
         gvt_ = sh_.gvt_history[k % Shared::kGvtHistory].load(std::memory_order_relaxed);
         fossil_collect(gvt_, k);
+        seen_round_ = k;
       }
-      seen_round_ = done;
+      if (seen_round_ == seen) return;
       adapt_lead(gvt_);
       if (!(gvt_ < end_) || sh_.fail_round.load(std::memory_order_acquire) <= done)
         finished_ = true;
@@ -819,6 +897,7 @@ class Worker final : public Engine {
       g = old;
     }
     update_throttle(mem, pending, g);
+    plan_migration(r);
     sh_.gvt_history[r % Shared::kGvtHistory].store(g, std::memory_order_relaxed);
     sh_.gvt.store(g, std::memory_order_release);
     sh_.done_round.store(r, std::memory_order_release);
@@ -852,7 +931,7 @@ class Worker final : public Engine {
 
   std::int64_t memory_in_use() const {
     std::int64_t m = pool_.in_use();
-    for (const auto& lp : lps_)
+    for (const Lp* lp : lps_)
       m += static_cast<std::int64_t>(lp->processed.live_bytes() + lp->sent.live_bytes() +
                                      lp->state_bytes.live_bytes() + lp->out.live_bytes());
     return m;
@@ -889,8 +968,10 @@ class Worker final : public Engine {
     Handoff h = take_spare();
     const double wall = seconds_since(sh_.t0);
     LpStats wsum;
-    for (auto& lpp : lps_) {
+    for (Lp* lpp : lps_) {
       Lp& lp = *lpp;
+      if (round <= lp.collected_round) continue;  // done by the worker it came from
+      lp.collected_round = round;
       commit(lp, g, round, h.records);
       free_committed(lp);
       if (adaptive_chi_) adapt_chi(lp);
@@ -922,6 +1003,149 @@ class Worker final : public Engine {
     }
     slot_.committed_round.store(round, std::memory_order_release);
     slot_.committed_gvt.store(g, std::memory_order_release);
+    if (const auto m = current_migration();
+        m && m->from == id_ && round >= m->round && sh_.worker_of_lp[m->lp].load() == id_)
+      give_away(*sh_.lp_ptr[m->lp], m->to);
+  }
+
+  // Load balancing ------------------------------------------------------------------------------
+  // LPs are placed in blocks at the start; a worker whose core runs slower (another process, a
+  // busy neighbour on a shared host) then holds everyone back: the others wait at the adaptive
+  // lead, or idle at the end. On the 2-core development machine one core often ran at 70% of the
+  // other's speed for hundreds of milliseconds, and each worker of a PHOLD reference run at 2
+  // threads waited 7-10% of the time, in turns. So the worker completing a GVT round compares how
+  // long each worker waited over the last kBalanceRounds rounds, and when one waited clearly more
+  // than another twice in a row, moves one LP from the one that waited least to it.
+  struct MigrationView {
+    std::uint64_t round;
+    LpId lp;
+    unsigned from, to;
+  };
+  // The move in flight, if any. The fields are read between two reads of the round: a newer
+  // move (written only after this one completed) shows as a changed round.
+  std::optional<MigrationView> current_migration() const {
+    const Shared::Migration& m = sh_.migration;
+    const std::uint64_t r = m.round.load(std::memory_order_acquire);
+    if (r == 0) return std::nullopt;
+    const MigrationView v{r, m.lp.load(std::memory_order_acquire),
+                          m.from.load(std::memory_order_acquire),
+                          m.to.load(std::memory_order_acquire)};
+    if (m.round.load(std::memory_order_acquire) != r) return std::nullopt;
+    return v;
+  }
+
+  // Lets an LP go, after committing the move's round: its pending events leave the pending set
+  // (cancelled ones are dropped) and go to the new worker as messages, counted for GVT like any
+  // other; events for it that are in transit here arrive later and are passed on (receive()).
+  void give_away(Lp& lp, unsigned to) {
+    lps_.erase(std::find(lps_.begin(), lps_.end(), &lp));
+    moving_.clear();
+    heap_.remove_if([&](Event* e) {
+      if (&lp_of(e) != &lp) return false;
+      pending_bytes_ -= static_cast<std::int64_t>(EventPool::block_bytes(e->size_class_));
+      if (e->flags_ & Event::kCancelled)
+        drop_cancelled(e);
+      else
+        moving_.push_back(e);
+      return true;
+    });
+    // This worker is done with the LP. Whoever sees the new owner (and sends the LP an event)
+    // then sees everything this worker wrote to it; the new owner takes the LP into its set only
+    // after the owner has changed, so a move planned after that finds every owner current.
+    sh_.worker_of_lp[lp.id].store(to, std::memory_order_release);
+    sh_.migration.handed.store(&lp, std::memory_order_release);
+    for (Event* e : moving_) send_remote(e, to);
+    flush_to(to);
+    ++given_;
+  }
+
+  // Before committing round k: false while an LP announced for this worker at a round before k
+  // has not arrived yet; takes it into this worker's set once it has.
+  bool take_arrived_lp(std::uint64_t k) {
+    const auto m = current_migration();
+    if (!m || m->to != id_ || k <= m->round) return true;
+    Lp* lp = sh_.migration.handed.load(std::memory_order_acquire);
+    if (lp == nullptr) return false;
+    sh_.migration.handed.store(nullptr, std::memory_order_relaxed);
+    lps_.push_back(lp);
+    sh_.migrations.fetch_add(1, std::memory_order_relaxed);
+    sh_.migration.round.store(0, std::memory_order_release);
+    return true;
+  }
+
+  static constexpr std::uint64_t kBalanceRounds = 64;
+  // Called by the worker completing round r, before it publishes the round.
+  void plan_migration(std::uint64_t r) {
+    if ((!balance_ && migrate_every_ == 0) || sh_.slots.size() < 2) return;
+    Shared::Migration& m = sh_.migration;
+    if (m.round.load(std::memory_order_acquire) != 0) return;
+    const unsigned t = static_cast<unsigned>(sh_.slots.size());
+    unsigned from = 0, to = 0;
+    if (migrate_every_ != 0) {  // tests: a move every migrate_every_ rounds, round robin
+      if (r % migrate_every_ != 0) return;
+      from = static_cast<unsigned>((r / migrate_every_) % t);
+      to = (from + 1) % t;
+    } else {
+      if (r < sh_.balance_round.load(std::memory_order_relaxed) + kBalanceRounds) return;
+      const std::int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                   std::chrono::steady_clock::now() - sh_.t0)
+                                   .count();
+      const std::int64_t wall = now - sh_.balance_wall_ns.load(std::memory_order_relaxed);
+      sh_.balance_round.store(r, std::memory_order_relaxed);
+      sh_.balance_wall_ns.store(now, std::memory_order_relaxed);
+      std::int64_t most = -1, least = std::numeric_limits<std::int64_t>::max();
+      std::vector<double> rate(t);  // events per busy nanosecond
+      std::uint64_t from_events = 0;
+      for (unsigned w = 0; w < t; ++w) {
+        const WorkerSlot& ws = sh_.slots[w];
+        const std::uint64_t idle = ws.idle_ns.load(std::memory_order_relaxed);
+        const std::uint64_t done = ws.processed.load(std::memory_order_relaxed);
+        const auto d = static_cast<std::int64_t>(
+            idle - sh_.balance_idle_ns[w].exchange(idle, std::memory_order_relaxed));
+        const std::uint64_t p =
+            done - sh_.balance_processed[w].exchange(done, std::memory_order_relaxed);
+        rate[w] = static_cast<double>(p) / static_cast<double>(std::max<std::int64_t>(wall - d, 1));
+        if (d > most) most = d, to = w;
+        if (d < least && ws.lp_count.load(std::memory_order_relaxed) >= 2)
+          least = d, from = w, from_events = p;
+      }
+      if (from == to || rate[from] <= 0 || rate[to] <= 0) {
+        sh_.balance_candidate.store(-1, std::memory_order_relaxed);
+        return;
+      }
+      // A move takes an average LP's work off `from` and puts it on `to`: worth it only when the
+      // difference in waiting is larger than what the move shifts (else the next window would
+      // move it back), and only when that holds twice in a row.
+      const double lp_events = static_cast<double>(from_events) /
+                               sh_.slots[from].lp_count.load(std::memory_order_relaxed);
+      const double shift = lp_events / rate[from] + lp_events / rate[to];
+      const std::int64_t candidate =
+          static_cast<double>(most - least) > std::max(shift, 0.1 * static_cast<double>(wall))
+              ? std::int64_t{from} * t + to
+              : -1;
+      if (sh_.balance_candidate.exchange(candidate, std::memory_order_relaxed) != candidate ||
+          candidate < 0)
+        return;
+      sh_.balance_candidate.store(-1, std::memory_order_relaxed);
+    }
+    // The LP of `from` next to one of `to`'s, so that block partitions stay blocks; any of
+    // `from`'s otherwise.
+    const LpId k = static_cast<LpId>(sh_.lp_ptr.size());
+    std::optional<LpId> pick, any;
+    for (LpId l = 0; l < k && !pick; ++l) {
+      if (sh_.worker_of_lp[l].load(std::memory_order_relaxed) != from) continue;
+      any = l;
+      const bool next_to =
+          (l > 0 && sh_.worker_of_lp[l - 1].load(std::memory_order_relaxed) == to) ||
+          (l + 1 < k && sh_.worker_of_lp[l + 1].load(std::memory_order_relaxed) == to);
+      if (next_to) pick = l;
+    }
+    if (!pick) pick = any;
+    if (!pick) return;  // `from` holds no LP (tests' forced moves)
+    m.lp.store(*pick, std::memory_order_release);
+    m.from.store(from, std::memory_order_release);
+    m.to.store(to, std::memory_order_release);
+    m.round.store(r, std::memory_order_release);
   }
 
   Handoff take_spare() {
@@ -1029,7 +1253,8 @@ class Worker final : public Engine {
   PendingSet heap_;
   std::vector<Event*> deferred_;
   std::vector<Event*> staged_;  // taken from the rings, handled at the next drain
-  std::vector<std::unique_ptr<Lp>> lps_;
+  std::vector<Lp*> lps_;
+  std::vector<Event*> moving_;    // an LP's pending events on their way to its new worker
   std::optional<Handoff> spare_;  // last round's empty handoff, kept for the next
   StateReader reader_;
   std::vector<std::byte> scratch_;  // a Cereal snapshot on its way into an LP's state log
@@ -1045,6 +1270,12 @@ class Worker final : public Engine {
   bool message_log_ = false;
   bool adaptive_chi_ = false;
   bool adaptive_ = false;
+  bool balance_ = false;
+  unsigned migrate_every_ = 0;
+  bool idling_ = false;
+  std::chrono::steady_clock::time_point idle_since_;
+  std::uint64_t idle_ns_ = 0;
+  std::uint64_t given_ = 0;
   double slowest_ = -kInf;  // slowest worker's hint
   double lead_ = kInf;      // allowed lead over it
   double lead_units_ = 1.0;
@@ -1220,18 +1451,18 @@ class Cluster {
   explicit Cluster(Setup& setup) : sink(setup.model, setup.options.message_log_path), sh(setup) {
     sh.t0 = std::chrono::steady_clock::now();
     for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));
-    sh.worker_of_lp.resize(setup.lps);
+    sh.worker_of_lp = std::vector<std::atomic<unsigned>>(setup.lps);
     sh.lp_ptr.resize(setup.lps);
     for (LpId l = 0; l < setup.lps; ++l) {
       // Contiguous LPs on one worker: block partitions keep neighbouring actors together.
       const unsigned w = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);
-      auto lp = std::make_unique<Lp>(l);
-      sh.worker_of_lp[l] = w;
-      sh.lp_ptr[l] = lp.get();
-      workers[w]->add_lp(std::move(lp));
+      sh.lp_store.push_back(std::make_unique<Lp>(l));
+      sh.worker_of_lp[l].store(w, std::memory_order_relaxed);
+      sh.lp_ptr[l] = sh.lp_store.back().get();
+      workers[w]->add_lp(sh.lp_ptr[l]);
     }
     for (ActorId a = 0; a < setup.actors.size(); ++a)
-      workers[sh.worker_of_lp[setup.lp_of[a]]]->init_actor(a);
+      workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
     for (auto& w : workers) w->flush_sends();
   }
   Cluster(const Cluster&) = delete;
@@ -1239,7 +1470,15 @@ class Cluster {
   ~Cluster() {
     // Events move between workers, so a block may belong to another worker's slab: hand every
     // event back before any pool dies.
+    for (auto& lp : sh.lp_store) workers[0]->release_processed(*lp);
     for (auto& w : workers) w->release_all();
+  }
+
+  // Which worker holds each LP now.
+  std::vector<unsigned> owners() const {
+    std::vector<unsigned> o;
+    for (const auto& w : sh.worker_of_lp) o.push_back(w.load());
+    return o;
   }
 
   Lp& lp(LpId l) { return *sh.lp_ptr[l]; }
@@ -1248,14 +1487,14 @@ class Cluster {
   RunStats stats() {
     RunStats s;
     s.per_lp.resize(sh.setup.lps);
+    for (const auto& lp : sh.lp_store) {
+      s.per_lp[lp->id] = lp->stats;
+      s.events_committed += lp->stats.committed;
+      s.events_processed += lp->stats.processed;
+      s.events_rolled_back += lp->stats.rolled_back;
+      s.rollbacks += lp->stats.rollbacks;
+    }
     for (auto& w : workers) {
-      for (auto& lp : w->lps()) {
-        s.per_lp[lp->id] = lp->stats;
-        s.events_committed += lp->stats.committed;
-        s.events_processed += lp->stats.processed;
-        s.events_rolled_back += lp->stats.rolled_back;
-        s.rollbacks += lp->stats.rollbacks;
-      }
       s.anti_messages += w->anti_messages();
       s.primary_rollbacks += w->primary();
       s.secondary_rollbacks += w->secondary();
@@ -1273,6 +1512,7 @@ class Cluster {
     }
     s.gvt_rounds = sh.done_round.load();
     s.throttle_rounds = sh.throttle_rounds.load();
+    s.lp_migrations = sh.migrations.load();
     return s;
   }
 

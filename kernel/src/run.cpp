@@ -237,6 +237,7 @@ std::string stats_json(const RunStats& s) {
   num("secondary_rollbacks", s.secondary_rollbacks);
   num("anti_messages", s.anti_messages);
   num("gvt_rounds", s.gvt_rounds);
+  num("lp_migrations", s.lp_migrations);
   num("throttle_rounds", s.throttle_rounds);
   num("gvt_violations", s.gvt_violations);
   num("efficiency", s.efficiency);

@@ -33,6 +33,10 @@ struct RunOptions {
   double memory_mb = 0.0;  // throttle optimism at this budget; 0 = unlimited
   unsigned gvt_interval =
       1024;  // events a worker processes between GVT rounds (measured best on PHOLD)
+  // Move LPs from a worker that waits less to one that waits more (optimistic mode, T >= 2).
+  bool balance = true;
+  // Tests: move one LP every migrate_every GVT rounds, whatever the load; 0 = never.
+  unsigned migrate_every = 0;
   // Reporting.
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none
@@ -71,6 +75,7 @@ struct RunStats {
   std::uint64_t anti_messages = 0;
   std::uint64_t gvt_rounds = 0;
   std::uint64_t throttle_rounds = 0;
+  std::uint64_t lp_migrations = 0;  // optimistic mode: LPs moved between workers (balance)
   double efficiency = 1.0;
   double wall_seconds = 0;
   double committed_events_per_second = 0;
