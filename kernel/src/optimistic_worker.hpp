@@ -169,7 +169,7 @@ struct Shared {
   std::array<std::atomic<double>, kGvtHistory> gvt_history{};
   // Dynamic load balancing: at most one LP moves at a time. The worker completing a GVT round
   // announces a move (fields, then round, both release); the LP's worker lets it go after it has
-  // committed that round (handed, then worker_of_lp); the receiving worker takes it into its set
+  // committed that round (worker_of_lp, then handed); the receiving worker takes it into its set
   // before it commits any later round, then clears round.
   struct Migration {
     std::atomic<std::uint64_t> round{0};  // announced at this round; 0: none in flight
@@ -414,7 +414,6 @@ class Worker final : public Engine {
   }
 
   const std::vector<Lp*>& lps() const { return lps_; }
-  std::uint64_t migrations_given() const { return given_; }
   const EventPool& pool() const { return pool_; }
   std::uint64_t anti_messages() const { return anti_messages_; }
   std::uint64_t primary() const { return primary_; }
@@ -617,8 +616,9 @@ class Worker final : public Engine {
   //
   // Why every 256 events: each publish and each read of another worker's hint is a cache-line
   // transfer between the cores once the other side has touched the line (about 200 ns here). At
-  // every 32 events that was a few percent of a PHOLD event; interleaved A/B runs of the
-  // reference load at 2 threads ran 5-6% faster at 256, and 128 and 1024 were no faster than 256.
+  // every 32 events that was a few percent of a PHOLD event: interleaved A/B runs of the
+  // reference load at 2 threads ran 1% faster at 256 on a quiet machine and 6-9% in slow phases,
+  // and 128 and 1024 were no faster than 256.
   static constexpr unsigned kHintEvery = 256;
   void refresh_hints() {
     const double mine = heap_.empty() ? kInf : heap_.top_time();
@@ -1056,7 +1056,6 @@ class Worker final : public Engine {
     sh_.migration.handed.store(&lp, std::memory_order_release);
     for (Event* e : moving_) send_remote(e, to);
     flush_to(to);
-    ++given_;
   }
 
   // Before committing round k: false while an LP announced for this worker at a round before k
@@ -1275,7 +1274,6 @@ class Worker final : public Engine {
   bool idling_ = false;
   std::chrono::steady_clock::time_point idle_since_;
   std::uint64_t idle_ns_ = 0;
-  std::uint64_t given_ = 0;
   double slowest_ = -kInf;  // slowest worker's hint
   double lead_ = kInf;      // allowed lead over it
   double lead_units_ = 1.0;
