@@ -1093,7 +1093,7 @@ class Worker final : public Engine {
       sh_.balance_round.store(r, std::memory_order_relaxed);
       sh_.balance_wall_ns.store(now, std::memory_order_relaxed);
       std::int64_t most = -1, least = std::numeric_limits<std::int64_t>::max();
-      std::vector<double> rate(t);  // events per busy nanosecond
+      std::vector<double>& rate = rates_;  // events per busy nanosecond, by worker
       std::uint64_t from_events = 0;
       for (unsigned w = 0; w < t; ++w) {
         const WorkerSlot& ws = sh_.slots[w];
@@ -1253,7 +1253,8 @@ class Worker final : public Engine {
   std::vector<Event*> deferred_;
   std::vector<Event*> staged_;  // taken from the rings, handled at the next drain
   std::vector<Lp*> lps_;
-  std::vector<Event*> moving_;    // an LP's pending events on their way to its new worker
+  std::vector<Event*> moving_;  // an LP's pending events on their way to its new worker
+  std::vector<double> rates_ = std::vector<double>(sh_.slots.size());  // plan_migration's
   std::optional<Handoff> spare_;  // last round's empty handoff, kept for the next
   StateReader reader_;
   std::vector<std::byte> scratch_;  // a Cereal snapshot on its way into an LP's state log
