@@ -7,6 +7,8 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <map>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -285,6 +287,61 @@ TEST(TimeWarp, AWorkerThatFindsTwoRoundsDoneAtOnceWritesProfileRowsForBoth) {
     ASSERT_GE(rounds[w].size(), 2u);
     for (std::size_t i = 0; i < rounds[w].size(); ++i) EXPECT_EQ(rounds[w][i], i + 1);
   }
+}
+
+// LPs moved between workers every few GVT rounds, under seeded random interleavings of the
+// workers' steps (so that a worker often reaches the round after a move before the LP has left
+// its old worker): the run commits what the sequential run commits, and the profile has exactly
+// one row per LP and round, written by whichever worker held the LP when it committed that round.
+TEST(TimeWarp, MovedLpsKeepTheResultAndOneProfileRowPerRound) {
+  phold::Params p;
+  p.actors = 96;
+  p.remote = 0.5;
+  const RunStats ref = run_phold(p, options(Mode::sequential, 1, 1, 20.0));
+  std::size_t moved = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    SCOPED_TRACE("interleaving seed " + std::to_string(seed));
+    TempDir dir;
+    const std::string csv = (dir.path() / "profile.csv").string();
+    RunOptions o = options(Mode::optimistic, 2 + static_cast<unsigned>(seed % 2), 8, 20.0);
+    o.gvt_interval = 32;
+    o.migrate_every = 2;
+    o.profile_path = csv;
+    std::uint64_t migrations = 0;
+    {
+      phold::PholdModel model(p);
+      Harness h(model, o);
+      ASSERT_LT(run_interleaved(h.cluster, seed), 20'000'000u) << "livelock";
+      ASSERT_FALSE(h.cluster.sh.failure) << *h.cluster.sh.failure;
+      const RunStats s = h.stats();
+      EXPECT_EQ(h.fingerprint(), ref.fingerprint);
+      EXPECT_EQ(s.events_committed, ref.events_committed);
+      EXPECT_EQ(s.gvt_violations, 0u);
+      migrations = s.lp_migrations;
+    }
+    ASSERT_GT(migrations, 0u);
+    std::map<std::uint64_t, std::map<std::uint64_t, int>> rows;  // round -> LP -> rows
+    std::map<std::uint64_t, std::set<unsigned>> workers_of;      // LP -> workers in its rows
+    std::istringstream in(slurp(csv));
+    std::string line;
+    std::getline(in, line);  // header
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::stringstream ls(line);
+      for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
+      ASSERT_EQ(f.size(), 11u) << line;
+      if (f[3] != "lp") continue;
+      ++rows[std::stoull(f[0])][std::stoull(f[4])];
+      workers_of[std::stoull(f[4])].insert(static_cast<unsigned>(std::stoul(f[5])));
+    }
+    ASSERT_GE(rows.size(), 4u);
+    for (const auto& [round, lps] : rows) {
+      EXPECT_EQ(lps.size(), 8u) << "round " << round;
+      for (const auto& [lp, n] : lps) EXPECT_EQ(n, 1) << "round " << round << " LP " << lp;
+    }
+    for (const auto& [lp, ws] : workers_of) moved += ws.size() > 1;
+  }
+  EXPECT_GT(moved, 0u) << "no LP has rows from two workers";
 }
 
 TEST(TimeWarp, AntiMessageAfterItsPendingPositiveCancelsIt) {
