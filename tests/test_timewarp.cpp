@@ -243,6 +243,20 @@ TEST(TimeWarp, ATakenMessageIsHandledAtTheNextDrainAndHoldsGvtBackUntilThen) {
   expect_like_sequential(h, *m, ref);
 }
 
+// A --profile CSV's data rows, split into fields.
+std::vector<std::vector<std::string>> profile_rows(const std::string& csv) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(slurp(csv));
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::stringstream ls(line);
+    auto& f = rows.emplace_back();
+    for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
+  }
+  return rows;
+}
+
 // Worker 1 cuts round 2 on receiving a round-2 message before it has seen round 1 complete,
 // and round 2 completes too: it finds two rounds done at once, and must still commit round by
 // round, so that the profile has its rows for both.
@@ -272,14 +286,8 @@ TEST(TimeWarp, AWorkerThatFindsTwoRoundsDoneAtOnceWritesProfileRowsForBoth) {
     h.run_to_end();
   }
   std::vector<std::vector<std::uint64_t>> rounds(2);  // per worker, from its "worker" rows
-  std::istringstream in(slurp(csv));
-  std::string line;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    std::vector<std::string> f;
-    std::stringstream ls(line);
-    for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
-    ASSERT_EQ(f.size(), 11u) << line;
+  for (const auto& f : profile_rows(csv)) {
+    ASSERT_EQ(f.size(), 11u);
     if (f[3] == "worker") rounds.at(std::stoul(f[5])).push_back(std::stoull(f[0]));
   }
   for (unsigned w = 0; w < 2; ++w) {
@@ -322,14 +330,8 @@ TEST(TimeWarp, MovedLpsKeepTheResultAndOneProfileRowPerRound) {
     ASSERT_GT(migrations, 0u);
     std::map<std::uint64_t, std::map<std::uint64_t, int>> rows;  // round -> LP -> rows
     std::map<std::uint64_t, std::set<unsigned>> workers_of;      // LP -> workers in its rows
-    std::istringstream in(slurp(csv));
-    std::string line;
-    std::getline(in, line);  // header
-    while (std::getline(in, line)) {
-      std::vector<std::string> f;
-      std::stringstream ls(line);
-      for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
-      ASSERT_EQ(f.size(), 11u) << line;
+    for (const auto& f : profile_rows(csv)) {
+      ASSERT_EQ(f.size(), 11u);
       if (f[3] != "lp") continue;
       ++rows[std::stoull(f[0])][std::stoull(f[4])];
       workers_of[std::stoull(f[4])].insert(static_cast<unsigned>(std::stoul(f[5])));

@@ -152,8 +152,7 @@ struct Shared {
   // Which worker holds each LP. Read by every sender; written only by an LP's worker when it
   // gives the LP away (Worker::give_away).
   std::vector<std::atomic<unsigned>> worker_of_lp;
-  std::vector<std::unique_ptr<Lp>> lp_store;  // every LP, whichever worker holds it
-  std::vector<Lp*> lp_ptr;
+  std::vector<std::unique_ptr<Lp>> lp_store;  // every LP by id, whichever worker holds it
   Fingerprint fp;
   EventPool::Depot depot;  // outlives the workers' pools (declared before Cluster::workers)
   std::chrono::steady_clock::time_point t0;
@@ -281,7 +280,7 @@ class Worker final : public Engine {
   // Runs one actor's init at time 0 (before the worker threads start).
   void init_actor(ActorId a) {
     in_init_ = true;
-    cur_lp_ = sh_.lp_ptr[setup_.lp_of[a]];
+    cur_lp_ = sh_.lp_store[setup_.lp_of[a]].get();
     const EventKey init_key{0.0, 0, a, 0};
     cur_key_ = &init_key;
     cur_actor_ = a;
@@ -305,9 +304,7 @@ class Worker final : public Engine {
         continue;
       }
       if (idle_spins != 0) {
-        idle_ns_ += static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                                   std::chrono::steady_clock::now() - idle_since_)
-                                                   .count());
+        idle_ns_ += idle_episode_ns();
         idling_ = false;
         idle_spins = 0;
       }
@@ -413,7 +410,6 @@ class Worker final : public Engine {
     lp.processed.truncate(lp.processed.begin());
   }
 
-  const std::vector<Lp*>& lps() const { return lps_; }
   const EventPool& pool() const { return pool_; }
   std::uint64_t anti_messages() const { return anti_messages_; }
   std::uint64_t primary() const { return primary_; }
@@ -424,7 +420,7 @@ class Worker final : public Engine {
   std::uint64_t my_round() const { return my_round_; }
 
   // The loop's steps, public so that tests can drive a worker by hand (OptimisticHarness).
-  Lp& lp_of(const Event* e) { return *sh_.lp_ptr[setup_.lp_of[e->dst_]]; }
+  Lp& lp_of(const Event* e) { return *sh_.lp_store[setup_.lp_of[e->dst_]]; }
 
   // Delivery ------------------------------------------------------------------------------------
   void route(Event* e) {
@@ -435,7 +431,7 @@ class Worker final : public Engine {
     const LpId l = setup_.lp_of[e->dst_];
     const unsigned w = sh_.worker_of_lp[l].load(std::memory_order_acquire);
     if (w == id_) {
-      const Lp& d = *sh_.lp_ptr[l];
+      const Lp& d = *sh_.lp_store[l];
       // Safe to enqueue at once unless it rolls the LP back or is an anti-message: those go
       // through the deferred queue, handled between events.
       if (!(e->flags_ & Event::kAnti) && d.lvt < e->key_)
@@ -531,7 +527,7 @@ class Worker final : public Engine {
       send_remote(e, owner);
       return;
     }
-    Lp& lp = *sh_.lp_ptr[l];
+    Lp& lp = *sh_.lp_store[l];
     if (e->flags_ & Event::kAnti) {
       receive_anti(lp, e);
       return;
@@ -707,7 +703,7 @@ class Worker final : public Engine {
     if (e->key_.time < gvt_) [[unlikely]]
       ++gvt_violations_;  // GVT promised nothing below it would run again
     ActorBase& a = *actors_[e->dst_];
-    Lp& lp = *sh_.lp_ptr[a.lp_];
+    Lp& lp = *sh_.lp_store[a.lp_];
     ProcessedEntry pe{e, lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0, false};
     if (lp.force_ckpt || lp.since_ckpt >= lp.chi) {
       pe.checkpoint = true;
@@ -823,12 +819,7 @@ class Worker final : public Engine {
     slot_.pending_bytes.store(pending_bytes_, std::memory_order_relaxed);
     slot_.committed.store(committed_, std::memory_order_relaxed);
     slot_.processed.store(processed_, std::memory_order_relaxed);
-    std::uint64_t idle = idle_ns_;
-    if (idling_)
-      idle += static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                             std::chrono::steady_clock::now() - idle_since_)
-                                             .count());
-    slot_.idle_ns.store(idle, std::memory_order_relaxed);
+    slot_.idle_ns.store(idle_ns_ + (idling_ ? idle_episode_ns() : 0), std::memory_order_relaxed);
     slot_.lp_count.store(static_cast<std::uint32_t>(lps_.size()), std::memory_order_relaxed);
     my_round_ = r;
     slot_.reported.store(r, std::memory_order_release);
@@ -1005,7 +996,7 @@ class Worker final : public Engine {
     slot_.committed_gvt.store(g, std::memory_order_release);
     if (const auto m = current_migration();
         m && m->from == id_ && round >= m->round && sh_.worker_of_lp[m->lp].load() == id_)
-      give_away(*sh_.lp_ptr[m->lp], m->to);
+      give_away(*sh_.lp_store[m->lp], m->to);
   }
 
   // Load balancing ------------------------------------------------------------------------------
@@ -1072,6 +1063,13 @@ class Worker final : public Engine {
     return true;
   }
 
+  // How long the current idle episode has lasted.
+  std::uint64_t idle_episode_ns() const {
+    return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                          std::chrono::steady_clock::now() - idle_since_)
+                                          .count());
+  }
+
   static constexpr std::uint64_t kBalanceRounds = 64;
   // Called by the worker completing round r, before it publishes the round.
   void plan_migration(std::uint64_t r) {
@@ -1129,7 +1127,7 @@ class Worker final : public Engine {
     }
     // The LP of `from` next to one of `to`'s, so that block partitions stay blocks; any of
     // `from`'s otherwise.
-    const LpId k = static_cast<LpId>(sh_.lp_ptr.size());
+    const LpId k = static_cast<LpId>(sh_.lp_store.size());
     std::optional<LpId> pick, any;
     for (LpId l = 0; l < k && !pick; ++l) {
       if (sh_.worker_of_lp[l].load(std::memory_order_relaxed) != from) continue;
@@ -1451,14 +1449,12 @@ class Cluster {
     sh.t0 = std::chrono::steady_clock::now();
     for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));
     sh.worker_of_lp = std::vector<std::atomic<unsigned>>(setup.lps);
-    sh.lp_ptr.resize(setup.lps);
     for (LpId l = 0; l < setup.lps; ++l) {
       // Contiguous LPs on one worker: block partitions keep neighbouring actors together.
       const unsigned w = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);
       sh.lp_store.push_back(std::make_unique<Lp>(l));
       sh.worker_of_lp[l].store(w, std::memory_order_relaxed);
-      sh.lp_ptr[l] = sh.lp_store.back().get();
-      workers[w]->add_lp(sh.lp_ptr[l]);
+      workers[w]->add_lp(sh.lp_store.back().get());
     }
     for (ActorId a = 0; a < setup.actors.size(); ++a)
       workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
@@ -1480,7 +1476,7 @@ class Cluster {
     return o;
   }
 
-  Lp& lp(LpId l) { return *sh.lp_ptr[l]; }
+  Lp& lp(LpId l) { return *sh.lp_store[l]; }
 
   // Totals over all LPs and workers, after the run.
   RunStats stats() {
