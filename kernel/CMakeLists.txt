@@ -2,6 +2,7 @@ add_library(uavwarp_kernel
   src/run.cpp
   src/config.cpp
   src/string_literal.cpp
+  src/output.cpp
   src/sequential.cpp
   src/lockstep.cpp
   src/optimistic.cpp

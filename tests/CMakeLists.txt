@@ -1,10 +1,11 @@
 # Every tests/test_*.cpp joins one GoogleTest binary; CTest sees each test case.
 find_package(GTest REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 include(GoogleTest)
 file(GLOB UAVWARP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(uavwarp_tests ${UAVWARP_TEST_SOURCES})
 target_link_libraries(uavwarp_tests PRIVATE uavwarp::model uavwarp::kernel GTest::gtest GTest::gtest_main
-  Boost::fiber Boost::context toml11::toml11)
+  Boost::fiber Boost::context toml11::toml11 nlohmann_json::nlohmann_json)
 # Tests may use kernel internals (pending set, pool) to test them directly.
 target_include_directories(uavwarp_tests PRIVATE ${PROJECT_SOURCE_DIR}/kernel/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(uavwarp_tests PRIVATE

@@ -35,11 +35,13 @@
 #include "registry.hpp"
 #include "uav/uav_model.hpp"
 #include "uavwarp/config.hpp"
+#include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using uavwarp::append_format;
 using uavwarp::Config;
 using uavwarp::ConfigError;
 using TomlValue = toml::basic_value<toml::discard_comments, std::map, std::vector>;
@@ -277,10 +279,11 @@ Stat stat(const std::vector<double>& x) {
   return s;
 }
 
-std::FILE* create(const fs::path& p) {
-  std::FILE* f = std::fopen(p.string().c_str(), "w");
-  if (f == nullptr) throw std::runtime_error(p.string() + ": cannot create");
-  return f;
+// A result table, whole or not at all; throws OutputError (exit 1) naming the file.
+void write_result(const fs::path& p, const std::string& text) {
+  uavwarp::OutputStatus status;
+  uavwarp::write_file_atomically(p.string(), text, status);
+  status.throw_if_failed();
 }
 
 struct MetricColumn {
@@ -407,71 +410,73 @@ int sweep(const Args& a) {
   bar.finish();
 
   // runs.csv
-  std::FILE* f = create(s.out / "runs.csv");
-  std::fputs("kind", f);
-  for (const auto& [key, vals] : s.grid) std::fprintf(f, ",%s", key.c_str());
-  std::fputs(",seed", f);
-  for (const auto& c : kMetrics) std::fprintf(f, ",%s", c.name);
-  std::fputs(",events,wall_seconds,error\n", f);
+  std::string f;
+  f += "kind";
+  for (const auto& [key, vals] : s.grid) append_format(f, ",%s", key.c_str());
+  f += ",seed";
+  for (const auto& c : kMetrics) append_format(f, ",%s", c.name);
+  f += ",events,wall_seconds,error\n";
   int failed = 0;
   auto row = [&](const Job& j) {
-    std::fputs(j.twin ? "twin" : "run", f);
+    f += j.twin ? "twin" : "run";
     for (const auto& [key, vals] : s.grid) {
       std::string v;
       for (const auto& kv : j.overrides)
         if (kv.first == key) v = cell(kv.second);
-      std::fprintf(f, ",%s", v.c_str());
+      append_format(f, ",%s", v.c_str());
     }
-    std::fprintf(f, ",%llu", static_cast<unsigned long long>(j.seed));
+    append_format(f, ",%llu", static_cast<unsigned long long>(j.seed));
     for (const auto& c : kMetrics)
       if (j.ok)
-        std::fprintf(f, ",%.10g", c.get(j.m));
+        append_format(f, ",%.10g", c.get(j.m));
       else
-        std::fputs(",", f);
-    std::fprintf(f, ",%llu,%.3f,%s\n", static_cast<unsigned long long>(j.events), j.wall,
-                 j.ok ? "" : cell("\"" + j.error + "\"").c_str());
+        f += ",";
+    append_format(f, ",%llu,%.3f,%s\n", static_cast<unsigned long long>(j.events), j.wall,
+                  j.ok ? "" : cell("\"" + j.error + "\"").c_str());
     failed += !j.ok;
   };
   for (const Job& j : twins) row(j);
   for (const Job& j : runs) row(j);
-  std::fclose(f);
+
+  write_result(s.out / "runs.csv", f);
 
   // aggregate.csv: per grid point, every metric's mean and 95% CI over the seeds.
-  f = create(s.out / "aggregate.csv");
-  for (const auto& [key, vals] : s.grid) std::fprintf(f, "%s,", key.c_str());
-  std::fputs("n", f);
-  for (const auto& c : kMetrics) std::fprintf(f, ",%s_mean,%s_ci95", c.name, c.name);
-  std::fputc('\n', f);
+  f.clear();
+  for (const auto& [key, vals] : s.grid) append_format(f, "%s,", key.c_str());
+  f += "n";
+  for (const auto& c : kMetrics) append_format(f, ",%s_mean,%s_ci95", c.name, c.name);
+  f += '\n';
   for (std::size_t p = 0; p < points.size(); ++p) {
-    for (const auto& kv : points[p]) std::fprintf(f, "%s,", cell(kv.second).c_str());
+    for (const auto& kv : points[p]) append_format(f, "%s,", cell(kv.second).c_str());
     std::vector<const Job*> mine;
     for (const Job& j : runs)
       if (j.point == p && j.ok) mine.push_back(&j);
-    std::fprintf(f, "%zu", mine.size());
+    append_format(f, "%zu", mine.size());
     for (const auto& c : kMetrics) {
       std::vector<double> x;
       for (const Job* j : mine) x.push_back(c.get(j->m));
       const Stat st = stat(x);
-      std::fprintf(f, ",%.10g,%.10g", st.mean, st.ci95);
+      append_format(f, ",%.10g,%.10g", st.mean, st.ci95);
     }
-    std::fputc('\n', f);
+    f += '\n';
   }
-  std::fclose(f);
+
+  write_result(s.out / "aggregate.csv", f);
 
   // mnt.csv: MNT per twin key (e.g. per UAV count), over the seeds.
-  f = create(s.out / "mnt.csv");
+  f.clear();
   if (!twin_keys.empty() && !twin_keys[0].empty())
-    for (const auto& kv : twin_keys[0]) std::fprintf(f, "%s,", kv.first.c_str());
-  std::fputs("n,mnt_mean_seconds,mnt_ci95_seconds\n", f);
+    for (const auto& kv : twin_keys[0]) append_format(f, "%s,", kv.first.c_str());
+  f += "n,mnt_mean_seconds,mnt_ci95_seconds\n";
   for (std::size_t k = 0; k < twin_keys.size(); ++k) {
-    for (const auto& kv : twin_keys[k]) std::fprintf(f, "%s,", cell(kv.second).c_str());
+    for (const auto& kv : twin_keys[k]) append_format(f, "%s,", cell(kv.second).c_str());
     std::vector<double> x;
     for (const Job& j : twins)
       if (j.point == k && j.ok) x.push_back(j.m.nt_mean);
     const Stat st = stat(x);
-    std::fprintf(f, "%zu,%.10g,%.10g\n", st.n, st.mean, st.ci95);
+    append_format(f, "%zu,%.10g,%.10g\n", st.n, st.mean, st.ci95);
   }
-  std::fclose(f);
+  write_result(s.out / "mnt.csv", f);
   if (!a.quiet)
     std::printf(
         "sweep: %zu runs and %zu twins in %s (runs.csv, aggregate.csv, mnt.csv), %d failed\n"

@@ -18,10 +18,15 @@
 #include <utility>
 #include <vector>
 
+#include <signal.h>
+
+#include <nlohmann/json.hpp>
+
 #include "registry.hpp"
 #include "sweep.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/digest.hpp"
+#include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
 #include "view.hpp"
 
@@ -60,10 +65,11 @@ exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 run error
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
-// A file or directory could not be written after the configuration was accepted: exit 1.
+// A directory could not be created after the configuration was accepted: exit 1.
 struct OutputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+using uavwarp::PendingResultFile;
 
 struct Args {
   std::string command;  // "run" or "validate"
@@ -164,33 +170,6 @@ Checked check(const Args& a) {
   return {std::move(config), options, std::move(model)};
 }
 
-// A file opened before the run, so that a bad path fails at once rather than after hours of
-// simulation; removed again unless the run got as far as writing it.
-class PendingFile {
- public:
-  explicit PendingFile(std::string path) : path_(std::move(path)) {
-    f_ = std::fopen(path_.c_str(), "w");
-    if (f_ == nullptr) throw OutputError(path_ + ": cannot create: " + std::strerror(errno));
-  }
-  PendingFile(const PendingFile&) = delete;
-  PendingFile& operator=(const PendingFile&) = delete;
-  ~PendingFile() {
-    if (f_ == nullptr) return;
-    std::fclose(f_);
-    std::remove(path_.c_str());
-  }
-  void commit(const std::string& text) {
-    const bool wrote = std::fwrite(text.data(), 1, text.size(), f_) == text.size();
-    const bool closed = std::fclose(f_) == 0;
-    f_ = nullptr;
-    if (!wrote || !closed) throw OutputError(path_ + ": cannot write: " + std::strerror(errno));
-  }
-
- private:
-  std::string path_;
-  std::FILE* f_ = nullptr;
-};
-
 std::filesystem::path normal(const std::string& p) {
   return std::filesystem::absolute(p).lexically_normal();
 }
@@ -214,6 +193,19 @@ void make_out_dir(const std::string& dir) {
                       (ec ? ec.message() : std::string("a file of that name exists")));
 }
 
+// stats.json of a run stopped by an output failure: nothing in it claims success.
+std::string output_error_json(const Checked& c, const uavwarp::OutputFailure& f) {
+  const nlohmann::json j = {
+      {"status", "output_error"},
+      {"model", std::string(c.model->name())},
+      {"mode", std::string(uavwarp::to_string(c.options.mode))},
+      {"seed", c.options.seed},
+      {"end_time", c.options.end_time},
+      {"error", {{"file", f.file}, {"offset", f.offset}, {"message", f.message()}}},
+  };
+  return j.dump(2) + "\n";
+}
+
 void print_summary(const uavwarp::RunStats& s) {
   std::printf("%s: %llu events committed in %.3f s (%.0f committed events/s)\n", s.model.c_str(),
               static_cast<unsigned long long>(s.events_committed), s.wall_seconds,
@@ -234,7 +226,7 @@ int run(const Args& a) {
   // failure leaves nothing behind.
   c.model->prepare(c.options);
 
-  std::vector<std::unique_ptr<PendingFile>> stats_files;
+  std::vector<std::unique_ptr<PendingResultFile>> stats_files;
   try {
     // A --stats-json outside the output directory first: if the directory then fails, the file
     // is removed and nothing is left. One inside it (e.g. OUT/stats.json) can only be created once
@@ -242,26 +234,42 @@ int run(const Args& a) {
     const bool in_out =
         !a.stats_json.empty() && !a.out_dir.empty() && inside(a.out_dir, a.stats_json);
     if (!a.stats_json.empty() && !in_out)
-      stats_files.push_back(std::make_unique<PendingFile>(a.stats_json));
+      stats_files.push_back(std::make_unique<PendingResultFile>(a.stats_json));
     if (!a.out_dir.empty()) {
       make_out_dir(a.out_dir);
       const std::string own = a.out_dir + "/stats.json";
-      stats_files.push_back(std::make_unique<PendingFile>(own));
+      stats_files.push_back(std::make_unique<PendingResultFile>(own));
       if (in_out && !same_file(a.stats_json, own))
-        stats_files.push_back(std::make_unique<PendingFile>(a.stats_json));
+        stats_files.push_back(std::make_unique<PendingResultFile>(a.stats_json));
     }
     c.model->open_outputs(a.out_dir);
   } catch (const OutputError&) {
+    throw;
+  } catch (const uavwarp::OutputError&) {
     throw;
   } catch (const std::exception& e) {
     throw OutputError(e.what());  // open_outputs reports a file it cannot create
   }
 
-  const uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
-  const std::string json = uavwarp::stats_json(stats);
-  for (auto& f : stats_files) f->commit(json);
-  c.model->after_run(stats);
-  if (!a.quiet) print_summary(stats);
+  try {
+    const uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
+    c.model->after_run(stats);
+    c.model->output_status().throw_if_failed();
+    const std::string json = uavwarp::stats_json(stats);
+    for (auto& f : stats_files) f->commit(json);
+    if (!a.quiet) print_summary(stats);
+  } catch (const uavwarp::OutputError& e) {
+    // Say what happened where there is room; a stats file that cannot be written either is left
+    // absent, never half-written.
+    const std::string json = output_error_json(c, e.failure());
+    for (auto& f : stats_files) {
+      try {
+        f->commit(json);
+      } catch (const uavwarp::OutputError&) {
+      }
+    }
+    throw;
+  }
   return 0;
 }
 
@@ -288,6 +296,9 @@ int fail(int code, const char* message) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Past a file-size limit a write then fails with EFBIG, which is reported and leaves the files
+  // consistent, instead of the signal killing the process mid-record.
+  ::signal(SIGXFSZ, SIG_IGN);
   if (argc >= 2 && std::string_view(argv[1]) == "sweep") return sweep_main(argc - 1, argv + 1);
   if (argc >= 2 && std::string_view(argv[1]) == "view")
     return uavwarp::view::view_main(argc - 1, argv + 1);
@@ -300,6 +311,8 @@ int main(int argc, char** argv) {
   } catch (const RunError& e) {
     return fail(3, e.what());
   } catch (const OutputError& e) {
+    return fail(1, e.what());
+  } catch (const uavwarp::OutputError& e) {
     return fail(1, e.what());
   } catch (const std::bad_alloc&) {
     return fail(1, "out of memory");

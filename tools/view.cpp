@@ -5,6 +5,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <httplib.h>
@@ -152,6 +153,24 @@ std::string check_trajectory(const fs::path& p, std::uintmax_t size) {
   return {};
 }
 
+// Why a file the viewer reads is there but cannot be read, or "" (readable, or simply missing).
+// Something other than a file in its place is named before the open, which would succeed on a
+// directory and block on a FIFO; the open then tells a permission or other OS error.
+std::string unreadable(const fs::path& p) {
+  std::error_code ec;
+  const auto link = fs::symlink_status(p, ec);
+  if (ec || !fs::exists(link)) return {};
+  const auto target = fs::status(p, ec);
+  if (fs::is_symlink(link) && !fs::exists(target))
+    return "a symbolic link to " + fs::read_symlink(p, ec).string() + ", which does not exist";
+  if (fs::is_directory(target)) return "a directory, not a file";
+  if (!fs::is_regular_file(target)) return "not a regular file";
+  const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) return std::string("cannot open: ") + std::strerror(errno);
+  ::close(fd);
+  return {};
+}
+
 // ---- serving -----------------------------------------------------------------------------
 
 std::string_view mime_type(const fs::path& p) {
@@ -177,35 +196,111 @@ struct Fd {
   ~Fd() { ::close(fd); }
 };
 
-// Streams a file through httplib's content provider, which answers Range requests by asking for
-// just those bytes: the page can read one frame of a large trajectory without the whole file.
-void serve_file(const fs::path& p, httplib::Response& res) {
+// An answer the page can show as it is: the status and a line of text saying why.
+void fail(httplib::Response& res, int status, const std::string& message) {
+  res.status = status;
+  res.set_header("Cache-Control", "no-store");
+  res.set_content(message + "\n", "text/plain; charset=utf-8");
+}
+
+std::string os_error(const char* what, const fs::path& p, int err) {
+  return std::string(what) + " " + p.string() + ": " + std::strerror(err);
+}
+
+// Streams a file through httplib's content provider, so the page can read one frame of a large
+// trajectory by a Range request without the whole file being read.
+//
+// httplib 0.11 applies a Range header itself after the handler, without checking it against the
+// content length: a range past the end would be promised in Content-Length, then cut off when the
+// file runs out, and the page would see a broken connection instead of a reason (and an error
+// body would be cut to the range too). So the range is answered here, against the size of the
+// file at this request, and the request's ranges are cleared so that httplib sends what is set.
+// The Request is a non-const local of httplib's process_request, so the cast is well defined.
+void serve_file(const fs::path& p, const httplib::Request& req, httplib::Response& res) {
+  auto& req_ranges = const_cast<httplib::Request&>(req).ranges;
+  const httplib::Ranges ranges = std::move(req_ranges);
+  req_ranges.clear();
+
   const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
-  std::error_code ec;
-  const auto size = fs::file_size(p, ec);
-  if (fd < 0 || ec) {
-    if (fd >= 0) ::close(fd);
-    res.status = 404;
-    res.set_content("cannot read " + p.string(), "text/plain");
+  if (fd < 0) {
+    const int err = errno;
+    return fail(res,
+                err == ENOENT || err == ENOTDIR ? 404
+                : err == EACCES || err == EPERM ? 403
+                                                : 500,
+                os_error("cannot open", p, err));
+  }
+  // The provider may run after this handler returns, so it owns the fd.
+  auto file = std::make_shared<Fd>(fd);
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return fail(res, 500, os_error("cannot stat", p, errno));
+  // A directory opens fine and only fails at the first read, after the headers went out.
+  if (!S_ISREG(st.st_mode))
+    return fail(
+        res, 500,
+        p.string() + ": not a regular file" + (S_ISDIR(st.st_mode) ? " (a directory)" : ""));
+  const auto size = static_cast<std::size_t>(st.st_size);
+
+  std::size_t first = 0, length = size;
+  // Several ranges: RFC 9110 lets a server send the whole file instead, and the page asks for one.
+  if (ranges.size() == 1 && !(ranges[0].first < 0 && ranges[0].second < 0)) {
+    const auto [a, b] = ranges[0];  // -1: that end was left out ("bytes=-N", "bytes=N-")
+    const std::string asked =
+        "bytes=" + (a < 0 ? "" : std::to_string(a)) + "-" + (b < 0 ? "" : std::to_string(b));
+    std::size_t last = 0;
+    bool satisfiable = size > 0;
+    if (a < 0) {  // the last b bytes
+      satisfiable = satisfiable && b > 0;
+      first = static_cast<std::size_t>(b) < size ? size - static_cast<std::size_t>(b) : 0;
+      last = size - 1;
+    } else {
+      satisfiable = satisfiable && static_cast<std::size_t>(a) < size && (b < 0 || b >= a);
+      first = static_cast<std::size_t>(a);
+      last = b < 0 ? size - 1 : std::min(static_cast<std::size_t>(b), size - 1);
+    }
+    if (!satisfiable) {
+      res.set_header("Content-Range", "bytes */" + std::to_string(size));
+      return fail(res, 416,
+                  "range " + asked + " is past the end of " + p.string() + ", which has " +
+                      std::to_string(size) +
+                      " bytes now (shorter than when the page read its size: truncated while "
+                      "being served?)");
+    }
+    length = last - first + 1;
+    res.status = 206;
+    res.set_header("Content-Range", "bytes " + std::to_string(first) + "-" + std::to_string(last) +
+                                        "/" + std::to_string(size));
+  }
+  res.set_header("Accept-Ranges", "bytes");
+  res.set_header("Cache-Control", "no-store");
+  if (length == 0) {
+    res.set_content(std::string(), std::string(mime_type(p)));
     return;
   }
-  // The provider may run after this handler returns (and once per range), so it owns the fd.
-  auto file = std::make_shared<Fd>(fd);
-  res.set_header("Cache-Control", "no-store");
-  res.set_content_provider(static_cast<std::size_t>(size), std::string(mime_type(p)),
-                           [file](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                             std::array<char, 1 << 16> buf;
-                             while (length > 0) {
-                               const auto n =
-                                   ::pread(file->fd, buf.data(), std::min(length, buf.size()),
-                                           static_cast<off_t>(offset));
-                               if (n <= 0) return false;
-                               sink.write(buf.data(), static_cast<std::size_t>(n));
-                               offset += static_cast<std::size_t>(n);
-                               length -= static_cast<std::size_t>(n);
-                             }
-                             return true;
-                           });
+  res.set_content_provider(
+      length, std::string(mime_type(p)),
+      [file, first, path = p.string()](std::size_t offset, std::size_t length,
+                                       httplib::DataSink& sink) {
+        std::array<char, 1 << 16> buf;
+        while (length > 0) {
+          const auto n = ::pread(file->fd, buf.data(), std::min(length, buf.size()),
+                                 static_cast<off_t>(first + offset));
+          if (n < 0 && errno == EINTR) continue;
+          if (n <= 0) {
+            // It shrank (or failed) after its length went out in Content-Length: all that is
+            // left is to close the connection, which the page reports as a failed read of it.
+            std::fprintf(stderr,
+                         "uavwarp view: %s: %s at byte %zu while serving it; connection closed\n",
+                         path.c_str(), n == 0 ? "ended early (truncated)" : std::strerror(errno),
+                         first + offset);
+            return false;
+          }
+          if (!sink.write(buf.data(), static_cast<std::size_t>(n))) return false;  // client gone
+          offset += static_cast<std::size_t>(n);
+          length -= static_cast<std::size_t>(n);
+        }
+        return true;
+      });
 }
 
 // A path below root, or nothing if the request tries to leave it.
@@ -223,10 +318,11 @@ json run_json(const fs::path& dir, const std::vector<FileCheck>& checks) {
   for (const auto& c : checks) {
     files[c.name] = {
         {"status", c.status}, {"message", c.message}, {"size", c.size}, {"required", c.required}};
-    if (c.status != "ok" && (c.required || c.status == "malformed"))
+    if (c.status != "ok" && (c.required || c.status != "missing"))
       problems.push_back(c.name + ": " + c.message);
   }
-  return {{"dir", fs::absolute(dir).lexically_normal().string()},
+  std::error_code ec;
+  return {{"dir", fs::absolute(dir, ec).lexically_normal().string()},
           {"files", files},
           {"problems", problems}};
 }
@@ -321,6 +417,12 @@ std::vector<FileCheck> check_run_dir(const fs::path& dir, const fs::path& profil
     c.required = s.required;
     c.path = s.name == "profile.csv" && !profile.empty() ? profile : dir / s.name;
     std::error_code ec;
+    if (const std::string why = unreadable(c.path); !why.empty()) {
+      c.status = "unreadable";
+      c.message = why;
+      out.push_back(std::move(c));
+      continue;
+    }
     if (!fs::is_regular_file(c.path, ec)) {
       c.status = "missing";
       c.message =
@@ -331,6 +433,13 @@ std::vector<FileCheck> check_run_dir(const fs::path& dir, const fs::path& profil
       continue;
     }
     c.size = fs::file_size(c.path, ec);
+    if (ec) {  // gone since the line above
+      c.status = "missing";
+      c.message = "missing from " + dir.string() + " (" + ec.message() + ")";
+      c.size = 0;
+      out.push_back(std::move(c));
+      continue;
+    }
     const std::string why = s.name == "trajectory.bin"      ? check_trajectory(c.path, c.size)
                             : c.path.extension() == ".json" ? check_json(c.path, s.columns)
                                                             : check_csv(c.path, s.columns);
@@ -343,7 +452,12 @@ std::vector<FileCheck> check_run_dir(const fs::path& dir, const fs::path& profil
   const auto stats = std::find_if(out.begin(), out.end(),
                                   [](const FileCheck& c) { return c.name == "stats.json"; });
   if (stats != out.end() && stats->status == "ok") {
-    const auto model = json::parse(read_all(stats->path)).value("model", std::string("uav"));
+    // Parsed again, not trusted from the check: the file may have changed in between, and a
+    // check that throws would take the whole page (or, at start, the server) down with it.
+    const json j = json::parse(read_all(stats->path), nullptr, false);
+    const auto model = j.is_object() && j.contains("model") && j["model"].is_string()
+                           ? j["model"].get<std::string>()
+                           : std::string("uav");
     if (model != "uav")
       for (auto& c : out)
         if (c.required && c.status == "missing") {
@@ -368,35 +482,38 @@ int view_main(int argc, char** argv) {
   }
   auto checks = check_run_dir(o.dir, o.profile);
   for (const auto& c : checks)
-    if (c.status == "malformed" || (c.status == "missing" && c.required))
+    if (c.status != "ok" && (c.required || c.status != "missing"))
       std::fprintf(stderr, "uavwarp view: %s: %s: %s\n", c.path.string().c_str(), c.status.c_str(),
                    c.message.c_str());
 
   httplib::Server svr;
   const fs::path src = o.assets / "src";
   const fs::path vendor = o.assets / "node_modules" / "uplot" / "dist";
-  svr.Get("/", [&](const httplib::Request&, httplib::Response& res) {
-    serve_file(src / "index.html", res);
+  svr.Get("/", [&](const httplib::Request& req, httplib::Response& res) {
+    serve_file(src / "index.html", req, res);
   });
   svr.Get(R"(/app/(.+))", [&](const httplib::Request& req, httplib::Response& res) {
     if (auto p = inside(src, req.matches[1].str()))
-      serve_file(*p, res);
+      serve_file(*p, req, res);
     else
       res.status = 404;
   });
   svr.Get(R"(/vendor/(uPlot\.iife\.min\.js|uPlot\.min\.css))",
           [&](const httplib::Request& req, httplib::Response& res) {
-            serve_file(vendor / req.matches[1].str(), res);
+            serve_file(vendor / req.matches[1].str(), req, res);
           });
   // Checked again on every load, so a page reload after re-running into OUTDIR sees the new run.
   svr.Get("/api/run", [&](const httplib::Request&, httplib::Response& res) {
     res.set_header("Cache-Control", "no-store");
-    res.set_content(run_json(o.dir, check_run_dir(o.dir, o.profile)).dump(), "application/json");
+    // Replaced, not thrown on: a parse error quotes the file's bytes, which need not be UTF-8.
+    res.set_content(run_json(o.dir, check_run_dir(o.dir, o.profile))
+                        .dump(-1, ' ', false, json::error_handler_t::replace),
+                    "application/json");
   });
   svr.Get(R"(/run/([a-z_]+\.(json|csv|bin)))",
           [&](const httplib::Request& req, httplib::Response& res) {
             for (const auto& c : checks)
-              if (c.name == req.matches[1].str()) return serve_file(c.path, res);
+              if (c.name == req.matches[1].str()) return serve_file(c.path, req, res);
             res.status = 404;
           });
   // What the page found wrong while reading a file, echoed on the terminal.
@@ -405,6 +522,11 @@ int view_main(int argc, char** argv) {
                  static_cast<int>(std::min<std::size_t>(req.body.size(), 2000)), req.body.c_str());
     res.status = 204;
   });
+
+  // httplib 0.11 sends with no MSG_NOSIGNAL, so a write to a socket the browser has closed (a
+  // fetch cancelled mid-file, a tab closed) would raise SIGPIPE, whose default kills the server.
+  // Ignored, the write fails with EPIPE and only that connection ends.
+  ::signal(SIGPIPE, SIG_IGN);
 
   // Block the stop signals before httplib starts its threads, so only sigwait below sees them.
   sigset_t stop;

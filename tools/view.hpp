@@ -14,7 +14,8 @@ struct FileCheck {
   std::string name;  // as served under /run/
   std::filesystem::path path;
   bool required = false;  // the page cannot show its main view without it
-  std::string status;     // "ok", "missing" or "malformed"
+  std::string status;     // "ok", "missing", "malformed" or "unreadable" (there, but not a
+                          // readable file: a directory, a dangling symlink, no permission)
   std::string message;    // why, for the page and the terminal
   std::uintmax_t size = 0;
 };

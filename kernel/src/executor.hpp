@@ -11,6 +11,7 @@
 
 #include "uavwarp/digest.hpp"
 #include "uavwarp/model.hpp"
+#include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
 
 namespace uavwarp::detail {
@@ -63,19 +64,23 @@ class Fingerprint {
   std::vector<PerActor> per_actor_;
 };
 
-// Delivers committed records to the model (and the message log) in key order.
+// Delivers committed records to the model (and the message log) in key order, and tells the
+// executor when an output has failed, so that the run stops.
 class CommitSink {
  public:
   CommitSink(Model& model, const std::string& message_log_path);
-  ~CommitSink();
   CommitSink(const CommitSink&) = delete;
   CommitSink& operator=(const CommitSink&) = delete;
   void deliver(const OutputRecord& r);
+  bool failed() const noexcept { return model_.output_status().failed(); }
+  // After the last commit: closes the message log and lets the model finish its outputs; throws
+  // OutputError if any output failed. Returns the model's digest.
+  std::uint64_t finish_model();
+  void throw_if_failed() const { model_.output_status().throw_if_failed(); }
 
  private:
   Model& model_;
-  std::FILE* log_ = nullptr;
-  std::vector<char> buf_;
+  OutputStream log_;
 };
 
 // A line on stderr about once a second.

@@ -171,6 +171,7 @@ void Worker::run() {
           sh_.workers[w]->records_.clear();
         }
         merger.deliver_below(kInf, sh_.sink);
+        if (sh_.sink.failed()) sh_.failed.store(true, std::memory_order_relaxed);
       }
       ++sh_.windows;
       if (progress.due()) {
@@ -227,6 +228,7 @@ RunStats run_lockstep(Setup& setup) {
   }
   for (auto& w : sh.workers) w->release_all();
   if (sh.failure) throw RunError(*sh.failure);
+  sink.throw_if_failed();
 
   RunStats s;
   for (auto& w : sh.workers) s.events_committed += w->committed;
@@ -234,7 +236,7 @@ RunStats run_lockstep(Setup& setup) {
   s.per_lp = sh.per_lp;
   for (auto& l : s.per_lp) l.processed = l.committed;
   s.gvt_rounds = sh.windows;
-  s.fingerprint = sh.fp.combine(setup.model.finish());
+  s.fingerprint = sh.fp.combine(sink.finish_model());
   finish_stats(s, setup, t0);
   return s;
 }

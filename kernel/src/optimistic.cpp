@@ -18,9 +18,10 @@ RunStats run_optimistic(Setup& setup) {
     for (auto& w : cluster.workers) threads.emplace_back([w = w.get()] { w->run(); });
     CommitThread(cluster.sh, cluster.sink).run_until_workers_finish();
   }
+  cluster.sink.throw_if_failed();  // the commit thread stopped the run on it
   if (cluster.sh.failure) throw RunError(*cluster.sh.failure);
   RunStats s = cluster.stats();
-  s.fingerprint = cluster.sh.fp.combine(setup.model.finish());
+  s.fingerprint = cluster.sh.fp.combine(cluster.sink.finish_model());
   finish_stats(s, setup, t0);
   return s;
 }

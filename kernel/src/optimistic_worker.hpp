@@ -1322,20 +1322,16 @@ class Worker final : public Engine {
 
 class ProfileWriter {
  public:
-  explicit ProfileWriter(const std::string& path) {
+  ProfileWriter(const std::string& path, OutputStatus& status) {
     if (path.empty()) return;
-    f_ = std::fopen(path.c_str(), "w");
-    if (f_ == nullptr) throw RunError(path + ": cannot create profile file");
-    std::fputs("round,wall_s,gvt,kind,id,worker,lvt,processed,committed,rolled_back,rollbacks\n",
-               f_);
-  }
-  ~ProfileWriter() {
-    if (f_) std::fclose(f_);
+    f_.open(path, status);
+    f_.record(std::string_view(
+        "round,wall_s,gvt,kind,id,worker,lvt,processed,committed,rolled_back,rollbacks\n"));
   }
   // Writes, in (round, worker, LP) order, the rows of rounds up to `upto`; keeps the rest for
   // later, since a worker's rows for a round may arrive a pass after another worker's.
   void write(std::vector<ProfileRow>& rows, std::uint64_t upto) {
-    if (!f_) {
+    if (!f_.is_open()) {
       rows.clear();
       return;
     }
@@ -1348,19 +1344,19 @@ class ProfileWriter {
         std::find_if(rows.begin(), rows.end(), [&](const ProfileRow& r) { return r.round > upto; });
     for (auto it = rows.begin(); it != stop; ++it) {
       const ProfileRow& r = *it;
-      std::fprintf(f_, "%llu,%.6f,%.17g,%s,%lld,%u,%.17g,%llu,%llu,%llu,%llu\n",
-                   static_cast<unsigned long long>(r.round), r.wall, r.gvt,
-                   r.lp < 0 ? "worker" : "lp", static_cast<long long>(r.lp < 0 ? r.worker : r.lp),
-                   r.worker, r.lvt, static_cast<unsigned long long>(r.delta.processed),
-                   static_cast<unsigned long long>(r.delta.committed),
-                   static_cast<unsigned long long>(r.delta.rolled_back),
-                   static_cast<unsigned long long>(r.delta.rollbacks));
+      f_.printf("%llu,%.6f,%.17g,%s,%lld,%u,%.17g,%llu,%llu,%llu,%llu\n",
+                static_cast<unsigned long long>(r.round), r.wall, r.gvt,
+                r.lp < 0 ? "worker" : "lp", static_cast<long long>(r.lp < 0 ? r.worker : r.lp),
+                r.worker, r.lvt, static_cast<unsigned long long>(r.delta.processed),
+                static_cast<unsigned long long>(r.delta.committed),
+                static_cast<unsigned long long>(r.delta.rolled_back),
+                static_cast<unsigned long long>(r.delta.rollbacks));
     }
     rows.erase(rows.begin(), stop);
   }
 
  private:
-  std::FILE* f_ = nullptr;
+  OutputStream f_;
 };
 
 // The commit thread (the caller's): merges the workers' committed output in key order, writes the
@@ -1371,7 +1367,7 @@ class CommitThread {
       : sh_(sh),
         sink_(sink),
         merger_(sh.slots.size()),
-        profile_(sh.setup.options.profile_path),
+        profile_(sh.setup.options.profile_path, sh.setup.model.output_status()),
         latest_gvt_(sh.slots.size(), -kInf),
         progress_(sh.setup.options.progress, "optimistic", sh.setup.options.end_time) {}
 
@@ -1429,6 +1425,8 @@ class CommitThread {
     profile_.write(rows_, bound == kInf
                               ? ~std::uint64_t{0}
                               : *std::min_element(latest_round_.begin(), latest_round_.end()));
+    // An output failed: stop every worker now, within this GVT round.
+    if (sink_.failed() && !sh_.failed()) sh_.fail("an output failed");
   }
 
   Shared& sh_;

@@ -115,14 +115,8 @@ Setup prepare(Model& model, const RunOptions& options) {
 
 CommitSink::CommitSink(Model& model, const std::string& path) : model_(model) {
   if (path.empty()) return;
-  log_ = std::fopen(path.c_str(), "w");
-  if (log_ == nullptr)
-    throw RunError(path + ": cannot create message log: " + std::strerror(errno));
-  std::fputs("time,sender,receiver,type\n", log_);
-}
-
-CommitSink::~CommitSink() {
-  if (log_ != nullptr) std::fclose(log_);
+  log_.open(path, model.output_status());
+  log_.record(std::string_view("time,sender,receiver,type\n"));
 }
 
 void CommitSink::deliver(const OutputRecord& r) {
@@ -130,10 +124,17 @@ void CommitSink::deliver(const OutputRecord& r) {
     model_.on_commit(r);
     return;
   }
-  if (log_ == nullptr) return;
+  if (!log_.is_open()) return;
   const auto& m = r.as<MessageLogRecord>();
-  std::fprintf(log_, "%.17g,%u,%u,%s\n", r.key.time, r.key.src, m.dst,
-               model_.message_name(m.type).c_str());
+  log_.printf("%.17g,%u,%u,%s\n", r.key.time, r.key.src, m.dst,
+              model_.message_name(m.type).c_str());
+}
+
+std::uint64_t CommitSink::finish_model() {
+  log_.close();
+  const std::uint64_t digest = model_.finish();
+  throw_if_failed();
+  return digest;
 }
 
 Progress::Progress(bool enabled, std::string_view mode, Time end)
@@ -222,6 +223,7 @@ std::string stats_json(const RunStats& s) {
   auto str = [&](const char* k, std::string_view v) {
     o += "  \"" + std::string(k) + "\": " + string_literal(v) + ",\n";
   };
+  str("status", "complete");
   str("model", s.model);
   str("mode", to_string(s.mode));
   num("threads", s.threads);

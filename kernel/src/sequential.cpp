@@ -41,7 +41,7 @@ class SequentialEngine final : public Engine {
     const Time end = setup_.options.end_time;
     Progress progress(setup_.options.progress, "sequential", end);
     std::uint64_t n = 0;
-    while (!pending_.empty() && !error_) {
+    while (!pending_.empty() && !error_ && !sink_.failed()) {
       if (!(pending_.top_time() < end)) break;
       Event* e = pending_.pop();
       ActorBase& a = *actors[e->dst_];
@@ -64,11 +64,12 @@ class SequentialEngine final : public Engine {
     }
     progress.finish();
     if (error_) throw RunError(*error_);
+    sink_.throw_if_failed();
     RunStats s;
     s.events_committed = s.events_processed = n;
     for (auto& lp : per_lp) lp.processed = lp.committed;
     s.per_lp = std::move(per_lp);
-    s.fingerprint = fp.combine(setup_.model.finish());
+    s.fingerprint = fp.combine(sink_.finish_model());
     finish_stats(s, setup_, t0);
     return s;
   }

@@ -83,15 +83,18 @@ Params read_params(Config& c) {
   Params p;
   constexpr double kInf = std::numeric_limits<double>::infinity();
   p.actors = static_cast<std::uint32_t>(c.get_int("phold.actors", p.actors, 1, 1 << 28));
-  p.start_events = static_cast<std::uint32_t>(c.get_int("phold.start_events", p.start_events, 1, 1 << 20));
+  p.start_events =
+      static_cast<std::uint32_t>(c.get_int("phold.start_events", p.start_events, 1, 1 << 20));
   p.remote = c.get_double("phold.remote", p.remote, 0.0, 1.0);
   p.lookahead = c.get_double("phold.lookahead", p.lookahead, 0.0, 1e9);
   p.mean = c.get_double("phold.mean", p.mean, 0.0, kInf);
   p.work = static_cast<std::uint32_t>(c.get_int("phold.work", p.work, 0, 1 << 30));
-  p.state_bytes = static_cast<std::uint32_t>(c.get_int("phold.state_bytes", p.state_bytes, 0, 1 << 24));
+  p.state_bytes =
+      static_cast<std::uint32_t>(c.get_int("phold.state_bytes", p.state_bytes, 0, 1 << 24));
   p.trace = c.get_bool("phold.trace", p.trace);
   if (p.lookahead == 0.0 && p.mean == 0.0)
-    throw ConfigError(c.path() + ": keys 'phold.lookahead' and 'phold.mean' are both 0: "
+    throw ConfigError(c.path() +
+                      ": keys 'phold.lookahead' and 'phold.mean' are both 0: "
                       "virtual time could never advance");
   return p;
 }
@@ -108,9 +111,7 @@ PholdModel::PholdModel(const Params& p) : params_(p) {
   }
 }
 
-PholdModel::~PholdModel() {
-  if (trace_ != nullptr) std::fclose(trace_);
-}
+PholdModel::~PholdModel() = default;
 
 std::string PholdModel::message_name(MsgType t) const {
   return t == Ping::kType ? "ping" : Model::message_name(t);
@@ -119,16 +120,15 @@ std::string PholdModel::message_name(MsgType t) const {
 void PholdModel::open_outputs(const std::string& out_dir) {
   if (!params_.trace || out_dir.empty()) return;
   const std::string path = out_dir + "/phold-trace.csv";
-  trace_ = std::fopen(path.c_str(), "w");
-  if (trace_ == nullptr) throw ConfigError(path + ": cannot create: " + std::strerror(errno));
-  std::fputs("time,actor,hops,next\n", trace_);
+  trace_.open(path, output_status());
+  trace_.record(std::string_view("time,actor,hops,next\n"));
 }
 
 void PholdModel::on_commit(const OutputRecord& r) {
-  if (trace_ == nullptr || r.channel != 0) return;
+  if (!trace_.is_open() || r.channel != 0) return;
   const auto& t = r.as<TraceRecord>();
-  std::fprintf(trace_, "%.17g,%u,%llu,%u\n", r.key.time, r.actor,
-               static_cast<unsigned long long>(t.hops), t.next);
+  trace_.printf("%.17g,%u,%llu,%u\n", r.key.time, r.actor, static_cast<unsigned long long>(t.hops),
+                t.next);
 }
 
 std::uint64_t PholdModel::total_received() const {
@@ -143,10 +143,7 @@ std::uint64_t PholdModel::total_received() const {
 }
 
 std::uint64_t PholdModel::finish() {
-  if (trace_ != nullptr) {
-    std::fclose(trace_);
-    trace_ = nullptr;
-  }
+  trace_.close();
   Digest d;
   for (const auto& a : owned_) {
     if (params_.state_bytes > 0) {

@@ -15,6 +15,7 @@
 #include "uavwarp/actor.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/model.hpp"
+#include "uavwarp/output.hpp"
 
 namespace uavwarp::phold {
 
@@ -64,7 +65,7 @@ class PholdModel final : public Model {
   Params params_;
   std::vector<std::unique_ptr<ActorBase>> owned_;
   std::vector<ActorBase*> ptrs_;
-  std::FILE* trace_ = nullptr;
+  OutputStream trace_;
 };
 
 }  // namespace uavwarp::phold

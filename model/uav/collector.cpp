@@ -7,17 +7,6 @@
 #include <stdexcept>
 
 namespace uavwarp::uav {
-namespace {
-
-std::FILE* create(const std::string& path, const char* header) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (f == nullptr) throw std::runtime_error(path + ": cannot create: " + std::strerror(errno));
-  std::fputs(header, f);
-  return f;
-}
-
-}  // namespace
-
 Collector::Collector(const Scenario& sc)
     : sc_(sc),
       uavs_(sc.layout.uavs),
@@ -49,18 +38,15 @@ Collector::Collector(const Scenario& sc)
   }
 }
 
-Collector::~Collector() {
-  if (utility_ != nullptr) std::fclose(utility_);
-  if (collisions_ != nullptr) std::fclose(collisions_);
-}
-
-void Collector::open(const std::string& dir) {
+void Collector::open(const std::string& dir, OutputStatus& status) {
   if (dir.empty()) return;
   writing_ = true;
-  utility_ = create(dir + "/utility.csv",
-                    "time,utility,targets_found,targets_emptied,uavs_airborne,uavs_landed\n");
-  collisions_ = create(dir + "/collisions.csv", "time,uav,obstacle,kind,distance_ft,new_episode\n");
-  if (sc_.p.output.trajectory) traj_.open(dir + "/trajectory.bin", sc_, interval_);
+  utility_.open(dir + "/utility.csv", status);
+  utility_.record(
+      std::string_view("time,utility,targets_found,targets_emptied,uavs_airborne,uavs_landed\n"));
+  collisions_.open(dir + "/collisions.csv", status);
+  collisions_.record(std::string_view("time,uav,obstacle,kind,distance_ft,new_episode\n"));
+  if (sc_.p.output.trajectory) traj_.open(dir + "/trajectory.bin", sc_, interval_, status);
 }
 
 double Collector::utility_total() const {
@@ -81,9 +67,7 @@ void Collector::write_row(double second) {
   }
   const double u = utility_total();
   digest_.add(second).add(u).add(std::uint64_t{found}).add(std::uint64_t{emptied});
-  if (utility_ != nullptr)
-    std::fprintf(utility_, "%.10g,%.10g,%u,%u,%u,%u\n", second, u, found, emptied, airborne,
-                 landed);
+  utility_.printf("%.10g,%.10g,%u,%u,%u,%u\n", second, u, found, emptied, airborne, landed);
 }
 
 void Collector::flush_collisions() {
@@ -98,10 +82,9 @@ void Collector::flush_collisions() {
     episodes_ += episode;
     ++collision_slices_;
     digest_.add(pending_time_).add(std::uint64_t{c.uav}).add(std::uint64_t{c.obstacle});
-    if (collisions_ != nullptr)
-      std::fprintf(collisions_, "%.10g,%u,%u,%s,%.3f,%d\n", pending_time_, c.uav, c.obstacle,
-                   c.obstacle < sc_.layout.towers ? "tower" : "aircraft", c.distance,
-                   episode ? 1 : 0);
+    collisions_.printf("%.10g,%u,%u,%s,%.3f,%d\n", pending_time_, c.uav, c.obstacle,
+                       c.obstacle < sc_.layout.towers ? "tower" : "aircraft", c.distance,
+                       episode ? 1 : 0);
   }
   pending_collisions_.clear();
 }
@@ -191,9 +174,8 @@ void Collector::finish() {
     digest_.add(t.found).add(t.emptied).add(t.value).add(static_cast<std::uint64_t>(t.finder));
     for (std::uint32_t s : t.servers) digest_.add(std::uint64_t{s});
   }
-  if (utility_ != nullptr) std::fclose(utility_);
-  if (collisions_ != nullptr) std::fclose(collisions_);
-  utility_ = collisions_ = nullptr;
+  utility_.close();
+  collisions_.close();
   traj_.close();
 }
 

@@ -18,6 +18,7 @@
 #include "uav/trajectory_file.hpp"
 #include "uavwarp/digest.hpp"
 #include "uavwarp/model.hpp"
+#include "uavwarp/output.hpp"
 
 namespace uavwarp::uav {
 
@@ -39,10 +40,11 @@ class Collector {
   explicit Collector(const Scenario& sc);
   Collector(const Collector&) = delete;
   Collector& operator=(const Collector&) = delete;
-  ~Collector();
+  ~Collector() = default;
 
-  // Streams (utility.csv, collisions.csv, trajectory.bin) into `dir`; empty: collect only.
-  void open(const std::string& dir);
+  // Streams (utility.csv, collisions.csv, trajectory.bin) into `dir`, reporting failures to
+  // `status`; empty: collect only. Throws OutputError when a file cannot be created.
+  void open(const std::string& dir, OutputStatus& status);
   void on_record(const OutputRecord& r);
   // Writes what is left up to the last record's time and closes the streams.
   void finish();
@@ -75,8 +77,8 @@ class Collector {
   std::uint64_t next_row_ = 0, next_frame_ = 0;
   double interval_ = 1.0;
   bool writing_ = false;
-  std::FILE* utility_ = nullptr;
-  std::FILE* collisions_ = nullptr;
+  OutputStream utility_;
+  OutputStream collisions_;
   TrajectoryFile traj_;
   Digest digest_;
 };

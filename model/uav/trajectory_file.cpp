@@ -1,15 +1,15 @@
 #include "uav/trajectory_file.hpp"
 
-#include <cerrno>
+#include <algorithm>
 #include <cstring>
-#include <stdexcept>
+#include <span>
 
 namespace uavwarp::uav {
 namespace {
 
 constexpr std::uint32_t kHeaderFixed = 64;
 constexpr std::uint32_t kUavBytes = 28, kTargetBytes = 16, kObstacleBytes = 16;
-constexpr long kFrameCountOffset = 48;
+constexpr std::uint64_t kFrameCountOffset = 48;
 
 // Appends little-endian fields (the machines we run on are little-endian) to a buffer sized
 // in advance: growing a vector field by field trips g++ 12's bounds warnings.
@@ -35,13 +35,9 @@ class Bytes {
 
 }  // namespace
 
-TrajectoryFile::~TrajectoryFile() {
-  if (f_ != nullptr) std::fclose(f_);
-}
-
-void TrajectoryFile::open(const std::string& path, const Scenario& sc, double interval) {
-  f_ = std::fopen(path.c_str(), "wb");
-  if (f_ == nullptr) throw std::runtime_error(path + ": cannot create: " + std::strerror(errno));
+void TrajectoryFile::open(const std::string& path, const Scenario& sc, double interval,
+                          OutputStatus& status) {
+  f_.open(path, status);
   const Layout& l = sc.layout;
   Bytes stat(12 * (l.obstacles() + l.targets + l.uavs));
   for (std::uint32_t k = 0; k < l.obstacles(); ++k) {
@@ -67,15 +63,16 @@ void TrajectoryFile::open(const std::string& path, const Scenario& sc, double in
   h.put(l.uavs);
   h.put(l.targets);
   h.put(l.obstacles());
-  h.put(static_cast<std::uint32_t>(8 + l.uavs * kUavBytes + l.targets * kTargetBytes +
-                                   l.obstacles() * kObstacleBytes));
+  frame_bytes_ = 8 + l.uavs * kUavBytes + l.targets * kTargetBytes + l.obstacles() * kObstacleBytes;
+  header_bytes_ = kHeaderFixed + stat.size();
+  h.put(static_cast<std::uint32_t>(frame_bytes_));
   h.put(interval);
   h.put(0.0);               // time of frame 0
   h.put(std::uint64_t{0});  // frame count, patched by close()
   h.put(l.towers);
   h.put(std::uint32_t{0});
   h.put_bytes(stat.data(), stat.size());
-  std::fwrite(h.data(), 1, h.size(), f_);
+  f_.record(std::as_bytes(std::span(h.data(), h.size())));
 }
 
 void TrajectoryFile::write_frame(double time, const std::vector<UavFrame>& uavs,
@@ -107,16 +104,21 @@ void TrajectoryFile::write_frame(double time, const std::vector<UavFrame>& uavs,
     buf.put(o.z);
     buf.put(o.heading);
   }
-  std::fwrite(buf.data(), 1, buf.size(), f_);
+  f_.record(std::as_bytes(std::span(buf.data(), buf.size())));
   ++frames_;
 }
 
 void TrajectoryFile::close() {
-  if (f_ == nullptr) return;
-  std::fseek(f_, kFrameCountOffset, SEEK_SET);
-  std::fwrite(&frames_, sizeof frames_, 1, f_);
-  std::fclose(f_);
-  f_ = nullptr;
+  if (!f_.is_open()) return;
+  f_.flush();
+  // After a failure the file was cut back to its last whole frame (or to nothing, when the
+  // header itself did not fit): the header counts what is there.
+  const std::uint64_t size = f_.size();
+  if (size >= header_bytes_) {
+    const std::uint64_t whole = std::min(frames_, (size - header_bytes_) / frame_bytes_);
+    f_.patch(kFrameCountOffset, std::as_bytes(std::span(&whole, 1)));
+  }
+  f_.close();
 }
 
 }  // namespace uavwarp::uav

@@ -9,6 +9,7 @@
 
 #include "uav/records.hpp"
 #include "uav/scenario.hpp"
+#include "uavwarp/output.hpp"
 
 namespace uavwarp::uav {
 
@@ -20,22 +21,24 @@ class TrajectoryFile {
   TrajectoryFile() = default;
   TrajectoryFile(const TrajectoryFile&) = delete;
   TrajectoryFile& operator=(const TrajectoryFile&) = delete;
-  ~TrajectoryFile();
+  ~TrajectoryFile() { close(); }
 
-  // Creates the file and writes the header and the static section (throws ConfigError-free
-  // std::runtime_error when it cannot).
-  void open(const std::string& path, const Scenario& sc, double interval);
-  bool is_open() const { return f_ != nullptr; }
+  // Creates the file and writes the header and the static section (throws OutputError when it
+  // cannot create it); later write failures go to `status`.
+  void open(const std::string& path, const Scenario& sc, double interval, OutputStatus& status);
+  bool is_open() const { return f_.is_open(); }
   void write_frame(double time, const std::vector<UavFrame>& uavs,
                    const std::vector<TargetFrame>& targets,
                    const std::vector<ObstacleFrame>& obstacles);
-  // Patches the frame count into the header and closes the file.
+  // Patches the count of the frames the file holds whole into the header and closes the file
+  // (after a failed write too, so that what is left reads as a shorter trajectory).
   void close();
   std::uint64_t frames() const { return frames_; }
 
  private:
-  std::FILE* f_ = nullptr;
+  OutputStream f_;
   std::uint64_t frames_ = 0;
+  std::uint64_t header_bytes_ = 0, frame_bytes_ = 0;
 };
 
 }  // namespace uavwarp::uav

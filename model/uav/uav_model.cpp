@@ -1,9 +1,7 @@
 #include "uav/uav_model.hpp"
 
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
-#include <stdexcept>
+#include <string>
 
 #include "uav/abs.hpp"
 #include "uav/broker.hpp"
@@ -16,12 +14,6 @@
 
 namespace uavwarp::uav {
 namespace {
-
-std::FILE* create(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (f == nullptr) throw std::runtime_error(path + ": cannot create: " + std::strerror(errno));
-  return f;
-}
 
 void add(SendCounters& total, const SendCounters& c) {
   for (std::size_t i = 0; i < c.physical.size(); ++i) {
@@ -76,7 +68,7 @@ std::vector<LpId> UavModel::partition(LpId lps) const {
 
 void UavModel::open_outputs(const std::string& out_dir) {
   out_dir_ = out_dir;
-  collector_->open(out_dir);
+  collector_->open(out_dir, output_status());
 }
 
 double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
@@ -180,47 +172,48 @@ void UavModel::compute_metrics() {
   m.result_fingerprint = d.value();
 }
 
-void UavModel::write_tables() const {
-  if (out_dir_.empty()) return;
+void UavModel::write_tables() {
+  // Written only when every stream got all its records: a table never sits beside a cut stream
+  // as if the run had succeeded.
+  if (out_dir_.empty() || output_status().failed()) return;
   const Layout& l = sc_.layout;
-  std::FILE* f = create(out_dir_ + "/uavs.csv");
-  std::fputs("uav,base,takeoff_request,takeoff,landing_request,landed,nt_seconds,services\n", f);
+  std::string t = "uav,base,takeoff_request,takeoff,landing_request,landed,nt_seconds,services\n";
   for (std::uint32_t i = 0; i < l.uavs; ++i) {
     const UavResult& u = collector_->uavs()[i];
     const double start = u.t_request >= 0 ? u.t_request : 0.0;
     const double end = u.t_landed >= 0 ? u.t_landed : options_.end_time;
-    std::fprintf(f, "%u,%u,%.10g,%.10g,%.10g,%.10g,%.10g,%u\n", i, sc_.uav_base[i], u.t_request,
-                 u.t_takeoff, u.t_land_request, u.t_landed, end - start, u.served);
+    append_format(t, "%u,%u,%.10g,%.10g,%.10g,%.10g,%.10g,%u\n", i, sc_.uav_base[i], u.t_request,
+                  u.t_takeoff, u.t_land_request, u.t_landed, end - start, u.served);
   }
-  std::fclose(f);
-  f = create(out_dir_ + "/targets.csv");
-  std::fputs(
-      "target,mobile,x0,y0,initial_value,found_time,found_by,emptied_time,value_left,"
-      "served_by\n",
-      f);
+  if (!write_file_atomically(out_dir_ + "/uavs.csv", t, output_status())) return;
+  t = "target,mobile,x0,y0,initial_value,found_time,found_by,emptied_time,value_left,served_by\n";
   for (std::uint32_t j = 0; j < l.targets; ++j) {
-    const TargetResult& t = collector_->targets()[j];
+    const TargetResult& r = collector_->targets()[j];
     const TargetSpec& s = sc_.targets[j];
     std::string served;
-    for (std::uint32_t u : t.servers) {
+    for (std::uint32_t u : r.servers) {
       if (!served.empty()) served += ';';
       served += std::to_string(u);
     }
-    std::fprintf(f, "%u,%d,%.3f,%.3f,%.10g,%.10g,%lld,%.10g,%.10g,%s\n", j, s.mobile ? 1 : 0,
-                 s.pos.x, s.pos.y, sc_.p.targets.value, t.found, static_cast<long long>(t.finder),
-                 t.emptied, t.value, served.c_str());
+    append_format(t, "%u,%d,%.3f,%.3f,%.10g,%.10g,%lld,%.10g,%.10g,", j, s.mobile ? 1 : 0, s.pos.x,
+                  s.pos.y, sc_.p.targets.value, r.found, static_cast<long long>(r.finder),
+                  r.emptied, r.value);
+    t += served + "\n";
   }
-  std::fclose(f);
-  f = create(out_dir_ + "/metrics.json");
-  std::fputs((metrics_json(metrics_, "") + "\n").c_str(), f);
-  std::fclose(f);
+  if (!write_file_atomically(out_dir_ + "/targets.csv", t, output_status())) return;
+  write_file_atomically(out_dir_ + "/metrics.json", metrics_json(metrics_, "") + "\n",
+                        output_status());
 }
 
-void UavModel::write_summary(const RunStats* stats) const {
-  if (out_dir_.empty()) return;
-  std::FILE* f = create(out_dir_ + "/summary.json");
-  std::fputs(summary_json(metrics_, options_.seed, listing_, stats).c_str(), f);
-  std::fclose(f);
+void UavModel::write_summary(const RunStats* stats) {
+  if (out_dir_.empty() || output_status().failed()) return;
+  const std::string path = out_dir_ + "/summary.json";
+  // The summary finish() wrote lacks the kernel's statistics: it must not outlive a failure to
+  // write the whole one.
+  if (!write_file_atomically(path, summary_json(metrics_, options_.seed, listing_, stats),
+                             output_status()) &&
+      stats != nullptr)
+    std::remove(path.c_str());
 }
 
 std::uint64_t UavModel::finish() {

@@ -49,8 +49,8 @@ class UavModel final : public Model {
 
  private:
   void compute_metrics();
-  void write_tables() const;
-  void write_summary(const RunStats* stats) const;
+  void write_tables();
+  void write_summary(const RunStats* stats);
 
   Scenario sc_;
   RunOptions options_;

@@ -270,3 +270,162 @@ test('a missing directory or a bad flag exits 2 with a message', () => {
   assert.equal(r.status, 2);
   assert.match(r.stderr, /--port eighty/);
 });
+
+// ---- a run directory that changes while it is served ----
+
+// Polls fn until it returns something truthy (returned), failing after ms.
+async function until(fn, ms, what) {
+  const end = Date.now() + ms;
+  for (;;) {
+    const v = await fn();
+    if (v) return v;
+    if (Date.now() > end) assert.fail(`timed out after ${ms} ms waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, 50));
+  }
+}
+
+const bannerMatches = (page, re) =>
+  page.waitForFunction((src) => new RegExp(src).test(document.getElementById('problems').textContent), re.source,
+    { timeout: 20000 });
+
+async function serveCopy(name) {
+  const dir = path.join(work, name);
+  fs.cpSync(runDir, dir, { recursive: true });
+  return { dir, v: await startViewer(dir) };
+}
+
+// The server must outlive whatever happened: it still runs, still ignores SIGPIPE (a browser
+// closing a connection mid-file must not kill it), and answers /api/run with what it finds now.
+async function assertServerUp(v) {
+  assert.equal(v.proc.exitCode, null, `uavwarp view exited: ${v.stderr()}`);
+  assert.equal(v.proc.signalCode, null, `uavwarp view killed: ${v.stderr()}`);
+  const ignored = BigInt(`0x${fs.readFileSync(`/proc/${v.proc.pid}/status`, 'utf8').match(/^SigIgn:\s*([0-9a-f]+)/m)[1]}`);
+  assert.ok(ignored & (1n << BigInt(os.constants.signals.SIGPIPE - 1)), 'uavwarp view does not ignore SIGPIPE');
+  const r = await fetch(`${v.url}api/run`);
+  assert.equal(r.status, 200);
+  return r.json();
+}
+
+const scrub = (page, k) => page.evaluate((frame) => {
+  const s = document.getElementById('slider');
+  s.value = String(frame);
+  s.dispatchEvent(new Event('input'));
+}, k);
+
+describe('a run directory that changes while it is served', () => {
+  test('a trajectory truncated while served: an error naming it on the page, no crash', async () => {
+    const { dir, v } = await serveCopy('shrinking');
+    try {
+      // ?stream: frames are read by Range requests as the slider moves, not once at load.
+      const page = await openPage(browser, `${v.url}?stream`);
+      assert.equal(await page.isVisible('#problems'), false, 'problems before anything changed');
+      const cut = traj.headerBytes + Math.floor(traj.frameBytes / 2);
+      fs.truncateSync(path.join(dir, 'trajectory.bin'), cut);
+
+      // A late frame: every byte of it, and of its trail, is now past the end.
+      await scrub(page, traj.frames - 10);
+      await bannerMatches(page, /trajectory\.bin: HTTP 416/);
+      // The page asks the server to check again, which finds the file too short for its header.
+      await bannerMatches(page, /trajectory\.bin: truncated or padded/);
+      const banner = await page.textContent('#problems');
+      assert.ok(await page.isVisible('#problems'));
+      assert.match(banner, /trajectory\.bin: HTTP 416 for bytes \d+-\d+: range bytes=\d+-\d+ is past the end of \S*trajectory\.bin, which has \d+ bytes/);
+      assert.match(banner, new RegExp(`trajectory\\.bin: truncated or padded: ${traj.frames} frames need \\d+ bytes, the file has ${cut}`));
+      // The page echoes what it found on the terminal.
+      await until(() => /uavwarp view: page: trajectory\.bin: HTTP 416/.test(v.stderr()), 10000, 'the echo on stderr');
+
+      // The page goes on: the frame on screen stays and the slider goes back to it; frames still
+      // in memory draw; playing stops at the first frame it cannot read instead of spinning.
+      assert.equal(await page.evaluate(() => window.viewer.replay.frame.index), 0);
+      await page.waitForFunction(() => document.getElementById('slider').value === '0', null, { timeout: 20000 });
+      await scrubTo(page, 40);
+      await assertDrawnAt(page, traj, 40);
+      await page.selectOption('#speed', '1000');
+      await page.click('#play');
+      await page.waitForFunction(() => !window.viewer.replay.playing, null, { timeout: 20000 });
+      assert.equal(await page.textContent('#play'), '▶');
+      const stopped = await page.evaluate(() => window.viewer.replay.frame.index);
+      assert.ok(stopped >= 40 && stopped < 64, `stopped at frame ${stopped}, not within the chunk in memory`);
+      assert.deepEqual(page.jsErrors, []);
+      await page.screenshot({ path: path.join(ARTIFACTS, 'truncated-while-served.png') });
+      await page.close();
+
+      const run = await assertServerUp(v);
+      assert.equal(run.files['trajectory.bin'].status, 'malformed');
+      assert.ok(run.problems.some((p) => /^trajectory\.bin: truncated or padded/.test(p)), run.problems.join('\n'));
+      // Straight to the server: a range past the end is refused with a reason, one that runs past
+      // it is cut to the end (RFC 9110), and the whole file is what is left.
+      let r = await fetch(`${v.url}run/trajectory.bin`, { headers: { Range: `bytes=${cut + 10}-${cut + 99}` } });
+      assert.equal(r.status, 416);
+      assert.equal(r.headers.get('content-range'), `bytes */${cut}`);
+      assert.match(await r.text(), /is past the end of \S*trajectory\.bin, which has \d+ bytes/);
+      r = await fetch(`${v.url}run/trajectory.bin`, { headers: { Range: `bytes=${cut - 10}-${cut + 99}` } });
+      assert.equal(r.status, 206);
+      assert.equal(r.headers.get('content-range'), `bytes ${cut - 10}-${cut - 1}/${cut}`);
+      assert.equal((await r.arrayBuffer()).byteLength, 10);
+      r = await fetch(`${v.url}run/trajectory.bin`);
+      assert.equal(r.status, 200);
+      assert.equal((await r.arrayBuffer()).byteLength, cut);
+    } finally {
+      v.proc.kill('SIGINT');
+    }
+  });
+
+  // What a file that shrinks mid-response looks like to the page (the server can only close the
+  // connection after promising a length), and a short body, made here by intercepting requests.
+  test('a broken connection or a short body for a trajectory chunk: an error on the page', async () => {
+    const page = await openPage(browser, `${viewer.url}?stream`);
+    await page.route('**/run/trajectory.bin', (route) => route.abort('connectionreset'));
+    await scrub(page, Math.floor(traj.frames * 0.6));
+    await bannerMatches(page, /trajectory\.bin: cannot fetch for bytes \d+-\d+/);
+    await page.unroute('**/run/trajectory.bin');
+    await page.route('**/run/trajectory.bin', (route) => route.fulfill({
+      status: 206, contentType: 'application/octet-stream', body: Buffer.alloc(100) }));
+    await scrub(page, Math.floor(traj.frames * 0.8));
+    await bannerMatches(page, /trajectory\.bin: bytes \d+-\d+: got 100 of \d+/);
+    assert.equal(await page.evaluate(() => window.viewer.replay.frame.index), 0, 'the frame on screen changed');
+    await page.unroute('**/run/trajectory.bin');
+    // Once the file reads again, so does the page.
+    await scrubTo(page, Math.floor(traj.frames * 0.3));
+    await assertDrawnAt(page, traj, Math.floor(traj.frames * 0.3));
+    assert.deepEqual(page.jsErrors, []);
+    await page.close();
+  });
+
+  test('files deleted or replaced while served: errors naming them on the page, no crash', async () => {
+    const { dir, v } = await serveCopy('vanishing');
+    try {
+      const page = await openPage(browser, `${v.url}?stream`);
+      assert.equal(await page.isVisible('#problems'), false, 'problems before anything changed');
+      fs.rmSync(path.join(dir, 'trajectory.bin'));
+      fs.rmSync(path.join(dir, 'profile.csv'));
+      fs.mkdirSync(path.join(dir, 'profile.csv')); // opens, but cannot be read as a file
+      fs.rmSync(path.join(dir, 'uavs.csv'));
+      fs.symlinkSync('nowhere.csv', path.join(dir, 'uavs.csv'));
+
+      await scrub(page, traj.frames - 10);
+      await bannerMatches(page, /trajectory\.bin: HTTP 404/);
+      assert.match(await page.textContent('#problems'),
+        /trajectory\.bin: HTTP 404 for bytes \d+-\d+: cannot open \S*trajectory\.bin: No such file or directory/);
+      // The profile is read when its tab first opens.
+      await page.click('#tabs button[data-tab="profile"]');
+      await bannerMatches(page, /profile\.csv: HTTP 500/);
+      assert.match(await page.textContent('#problems'), /profile\.csv: HTTP 500: \S*profile\.csv: not a regular file \(a directory\)/);
+      assert.match(await page.textContent('#profile-empty'), /profile\.csv could not be read/);
+      // What the server finds now, shown after the failed reads.
+      await bannerMatches(page, /uavs\.csv: a symbolic link to nowhere\.csv, which does not exist/);
+      assert.match(await page.textContent('#problems'), /trajectory\.bin: missing from/);
+      assert.deepEqual(page.jsErrors, []);
+      await page.close();
+
+      const run = await assertServerUp(v);
+      assert.equal(run.files['trajectory.bin'].status, 'missing');
+      assert.equal(run.files['profile.csv'].status, 'unreadable');
+      assert.equal(run.files['profile.csv'].message, 'a directory, not a file');
+      assert.equal(run.files['uavs.csv'].status, 'unreadable');
+      assert.ok(run.problems.some((p) => /^profile\.csv: a directory/.test(p)), run.problems.join('\n'));
+    } finally {
+      v.proc.kill('SIGINT');
+    }
+  });
+});

@@ -8,6 +8,7 @@
 
 #include "uavwarp/actor.hpp"
 #include "uavwarp/event.hpp"
+#include "uavwarp/output.hpp"
 
 namespace uavwarp {
 
@@ -46,7 +47,9 @@ class Model {
   }
 
   // Called once before the run with the output directory (empty: no directory was asked for).
-  // Files are opened here and written only from on_commit/finish.
+  // Files are opened here and written only from on_commit/finish, through OutputStream or
+  // write_file_atomically reporting to output_status(); opening one that cannot be created
+  // throws OutputError.
   virtual void open_outputs(const std::string& out_dir) { (void)out_dir; }
 
   // Called once before the run, before open_outputs(). A model may run auxiliary simulations here
@@ -61,6 +64,14 @@ class Model {
   // After the last commit: the model may close its outputs and contribute a digest of its
   // final state to the fingerprint (0 = none).
   virtual std::uint64_t finish() { return 0; }
+
+  // Where every output of this run reports its first failure (the model's files and the
+  // kernel's own: message log, profile). The kernel stops the run on it.
+  OutputStatus& output_status() noexcept { return output_status_; }
+  const OutputStatus& output_status() const noexcept { return output_status_; }
+
+ private:
+  OutputStatus output_status_;
 };
 
 }  // namespace uavwarp

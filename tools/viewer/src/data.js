@@ -19,14 +19,34 @@ export async function fetchRun() {
   return r.json();
 }
 
-async function fetchFile(name, as) {
-  const r = await fetch(`/run/${name}`, { cache: 'no-store' });
-  if (!r.ok) throw new FileProblem(name, `HTTP ${r.status}`);
-  return as === 'buffer' ? r.arrayBuffer() : r.text();
+// A run file, or a FileProblem that says why not: the server's own words for an HTTP error, and
+// a broken connection or short body (the file shrank while it was sent) named as such.
+async function fetchFile(name, as, { range = null, what = '' } = {}) {
+  let r;
+  try {
+    r = await fetch(`/run/${name}`, { cache: 'no-store', headers: range ? { Range: range } : {} });
+  } catch (e) {
+    throw new FileProblem(name, `cannot fetch${what} (${e.message}): is the viewer server still running?`);
+  }
+  if (!r.ok) throw new FileProblem(name, `HTTP ${r.status}${what}${await reason(r)}`);
+  try {
+    return { status: r.status, body: await (as === 'buffer' ? r.arrayBuffer() : r.text()) };
+  } catch (e) {
+    throw new FileProblem(name, `the transfer broke off${what} (${e.message}): did the file shrink while it was served?`);
+  }
+}
+
+async function reason(r) {
+  try {
+    const text = (await r.text()).trim();
+    return text ? `: ${text.slice(0, 400)}` : '';
+  } catch {
+    return '';
+  }
 }
 
 export async function fetchJson(name) {
-  const text = await fetchFile(name, 'text');
+  const text = (await fetchFile(name, 'text')).body;
   try {
     return JSON.parse(text);
   } catch (e) {
@@ -71,7 +91,7 @@ function toValue(s) {
 }
 
 export async function fetchCsv(name) {
-  return parseCsv(await fetchFile(name, 'text'), name);
+  return parseCsv((await fetchFile(name, 'text')).body, name);
 }
 
 // The effective config as the run wrote it (summary.json "config": TOML with "# default" marks).
@@ -141,7 +161,10 @@ export class Trajectory {
     const t = new Trajectory();
     t.size = size;
     if (size <= WHOLE_FILE_LIMIT && !stream) {
-      t.whole = await fetchFile('trajectory.bin', 'buffer');
+      t.whole = (await fetchFile('trajectory.bin', 'buffer')).body;
+      // What came is what is checked: the file may have changed since /api/run measured it.
+      t.size = t.whole.byteLength;
+      if (t.size < HEADER) throw new FileProblem('trajectory.bin', `${t.size} bytes, shorter than its ${HEADER}-byte header`);
       t.parseHeader(new DataView(t.whole));
     } else {
       const fixed = new DataView(await fetchRange(0, HEADER));
@@ -253,10 +276,14 @@ export class Trajectory {
   }
 }
 
+// Exactly `length` bytes from `from`, or a FileProblem: a server clamps a range that runs past the
+// end of the file, so a short answer means the file is shorter than its header says.
 async function fetchRange(from, length) {
-  const r = await fetch('/run/trajectory.bin', { headers: { Range: `bytes=${from}-${from + length - 1}` } });
-  if (r.status !== 206 && r.status !== 200)
-    throw new FileProblem('trajectory.bin', `HTTP ${r.status} for bytes ${from}-${from + length - 1}`);
-  const buf = await r.arrayBuffer();
-  return r.status === 206 ? buf : buf.slice(from, from + length);
+  const bytes = `${from}-${from + length - 1}`;
+  const { status, body } = await fetchFile('trajectory.bin', 'buffer', { range: `bytes=${bytes}`, what: ` for bytes ${bytes}` });
+  const buf = status === 206 ? body : body.slice(from, from + length);
+  if (buf.byteLength !== length)
+    throw new FileProblem('trajectory.bin',
+      `bytes ${bytes}: got ${buf.byteLength} of ${length}; the file ends earlier than its header says (truncated while it was served?)`);
+  return buf;
 }

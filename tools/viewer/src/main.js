@@ -13,12 +13,28 @@ const problems = [];
 const viewer = { ready: false, problems, replay: null, profile: null, openMs: 0 };
 window.viewer = viewer;
 
-function showProblem(message, { echo = true } = {}) {
-  problems.push(message);
+// `key`: a later problem with the same key replaces this one, so a file whose reads fail on every
+// scrub shows its latest failure, not a growing list of them.
+const keyed = new Map();
+function showProblem(message, { echo = true, key = null } = {}) {
+  if (problems.includes(message)) return;
+  const at = key !== null && keyed.has(key) ? problems.indexOf(keyed.get(key)) : -1;
+  if (at >= 0) problems[at] = message;
+  else problems.push(message);
+  if (key !== null) keyed.set(key, message);
   const el = document.getElementById('problems');
   el.hidden = false;
   el.innerHTML = `<strong>This run directory has problems; the viewer shows what it can.</strong>${problems.map(escapeHtml).join('\n')}`;
   if (echo) reportProblem(message);
+}
+
+// A file that was fine at start failed to read (deleted, replaced, truncated while served): says
+// why, then asks the server to check the directory again and shows what it finds now.
+function fileFailed(e) {
+  showProblem(e.message, { key: e.file ?? null });
+  fetchRun()
+    .then((now) => { for (const p of now.problems) showProblem(p, { echo: false }); })
+    .catch(() => {}); // the server is gone: the failure above already says so
 }
 
 // Reads one file the server found usable; a failure becomes a problem, not an exception.
@@ -28,7 +44,7 @@ async function load(run, name, reader) {
   try {
     return await reader(name);
   } catch (e) {
-    showProblem(e.message);
+    fileFailed(e);
     return null;
   }
 }
@@ -163,7 +179,10 @@ async function main() {
     // A profile can be several MB of CSV: read it when its tab is first opened.
     profile: async () => {
       const profile = run.files['profile.csv']?.status === 'ok' ? await load(run, 'profile.csv', fetchCsv) : null;
-      if (!profile) return profileMissing(run.files['profile.csv']?.message ?? 'no kernel profile for this run');
+      if (!profile)
+        return profileMissing(run.files['profile.csv']?.status === 'ok'
+          ? 'profile.csv could not be read (see the problems above)'
+          : run.files['profile.csv']?.message ?? 'no kernel profile for this run');
       viewer.profile = new ProfileView(profile.rows);
       viewer.profile.render();
     },
@@ -175,6 +194,7 @@ async function main() {
     legend();
     const replay = new Replay(document.getElementById('map'), traj, cfg, tables);
     viewer.replay = replay;
+    replay.onError = fileFailed;
     setupControls(replay);
     await replay.setTime(timeFromHash() ?? traj.t0);
   } else {

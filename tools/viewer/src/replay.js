@@ -25,6 +25,7 @@ export class Replay {
     this.lastRenderMs = 0;
     this.renders = 0;
     this.onTime = () => {};
+    this.onError = () => {}; // a frame could not be read (the page shows why)
     const area = cfg.get('area.size', [1e6, 8e5, 8000]);
     this.area = { w: area[0], h: area[1] };
     this.mission = {
@@ -74,24 +75,35 @@ export class Replay {
 
   get time() { return this.traj.t0 + this.k * this.traj.interval; }
 
-  // Jump to virtual time t (seconds); resolves once that frame is drawn.
+  // Jump to virtual time t (seconds); resolves once that frame is drawn, or once it is known
+  // that it cannot be read: then the frame on screen stays, and the time goes back to it.
   async setTime(t, fromPlay = false) {
     if (!fromPlay) this.playT = t; // a scrub while playing continues from there
     const k = this.traj.frameOf(t);
     this.k = k;
-    await this.ensure(k);
+    const ok = await this.ensure(k);
     if (this.k !== k) return; // a later call won
+    if (!ok && this.frame) this.k = this.frame.index;
     this.draw();
     this.onTime(this.time);
   }
 
   step(slices) { return this.setTime(this.time + slices * this.traj.interval); }
 
+  // Loads frame k and its trail; false if they cannot be read. Never rejects: callers are event
+  // handlers and the play loop, which must go on (stopped, for play) after a failed read.
   async ensure(k) {
     const trailFrames = this.trailFrames();
     const k0 = Math.max(0, k - trailFrames);
-    if (!this.traj.viewOf(k, k) || (trailFrames && !this.traj.viewOf(k0, k0)))
+    if (this.traj.viewOf(k, k) && (!trailFrames || this.traj.viewOf(k0, k0))) return true;
+    try {
       await this.traj.load(k0, k);
+      return true;
+    } catch (e) {
+      if (this.playing) this.pause();
+      this.onError(e);
+      return Boolean(this.traj.viewOf(k, k)); // the trail alone may be what failed
+    }
   }
 
   trailFrames() {
@@ -112,9 +124,13 @@ export class Replay {
       last = now;
       if (!busy && this.traj.frameOf(this.playT) !== this.k) {
         busy = true;
-        await this.setTime(this.playT, true);
-        busy = false;
+        try {
+          await this.setTime(this.playT, true);
+        } finally {
+          busy = false;
+        }
       }
+      if (!this.playing) return; // paused meanwhile, by the user or by a failed read
       if (this.playT >= this.traj.endTime) return this.pause();
       requestAnimationFrame(tick);
     };
