@@ -332,7 +332,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
       "[run]\nend_time = 20\nseed = 7\n"
       "[kernel]\nmode = \"optimistic\"\nthreads = 4\nlps = 16\npartition = \"round-robin\"\n"
       "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
-      "gvt_interval = 100\nbalance = false\n");
+      "gvt_interval = 100\nbalance = false\nsafe_horizon = false\n");
   const uavwarp::RunOptions o = uavwarp::read_run_options(c);
   EXPECT_EQ(o.end_time, 20.0);
   EXPECT_EQ(o.seed, 7u);
@@ -346,6 +346,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_EQ(o.memory_mb, 512.0);
   EXPECT_EQ(o.gvt_interval, 100u);
   EXPECT_FALSE(o.balance);
+  EXPECT_FALSE(o.safe_horizon);
   EXPECT_NO_THROW(c.check_unknown());
   EXPECT_EQ(c.listing().find("# default"), std::string::npos) << c.listing();
 }

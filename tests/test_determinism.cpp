@@ -76,6 +76,15 @@ RunOptions load_options(const Load& l, Mode mode, unsigned t, unsigned k, std::u
   return o;
 }
 
+// Events ran below the safe horizon wherever the model declares a lookahead, and never where it
+// declares none (the horizon is then GVT itself, below every pending event).
+void expect_safe_horizon_used(const Load& load, std::uint64_t safe) {
+  if (load.params.lookahead > 0)
+    EXPECT_GT(safe, 0u) << load.name << ": no event ran below the safe horizon";
+  else
+    EXPECT_EQ(safe, 0u) << load.name << ": safe events with lookahead 0";
+}
+
 class Determinism : public ::testing::TestWithParam<Load (*)()> {};
 
 // Sequential vs lock-step vs optimistic, T in {1, 2, 4}, K in {1, 2, 7, 64}, χ in {1, 4, 0}.
@@ -83,7 +92,7 @@ TEST_P(Determinism, EveryModeThreadCountLpCountAndChiAgree) {
   const Load load = GetParam()();
   const unsigned seeds = test_seeds(10);
   const bool lockstep_ok = load.params.lookahead > 0;
-  std::uint64_t rollbacks = 0, parallel_runs = 0, migrations = 0;
+  std::uint64_t rollbacks = 0, parallel_runs = 0, migrations = 0, safe = 0;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     SCOPED_TRACE(std::string(load.name) + " seed " + std::to_string(seed));
     std::uint64_t received = 0;
@@ -109,7 +118,9 @@ TEST_P(Determinism, EveryModeThreadCountLpCountAndChiAgree) {
           EXPECT_EQ(s.events_committed, ref.events_committed) << "optimistic chi=" << chi;
           EXPECT_EQ(received, ref.events_committed);
           EXPECT_EQ(s.gvt_violations, 0u);
+          EXPECT_EQ(s.safe_horizon_violations, 0u);
           EXPECT_EQ(s.events_processed, s.events_committed + s.events_rolled_back);
+          safe += s.events_safe;
           if (s.threads >= 2) {
             rollbacks += s.rollbacks;
             migrations += s.lp_migrations;
@@ -124,13 +135,14 @@ TEST_P(Determinism, EveryModeThreadCountLpCountAndChiAgree) {
   EXPECT_GT(parallel_runs, 0u);
   EXPECT_GT(migrations, 0u) << load.name << ": no LP moved between workers";
   EXPECT_GT(rollbacks, 0u) << load.name << ": no optimistic run with T >= 2 rolled back";
+  expect_safe_horizon_used(load, safe);
 }
 
 // The same configurations through the skewed harness: deterministic rollbacks, same answers.
 TEST_P(Determinism, SkewedHarnessRollsBackAndAgrees) {
   const Load load = GetParam()();
   const unsigned seeds = test_seeds(10);
-  std::uint64_t rollbacks = 0;
+  std::uint64_t rollbacks = 0, safe = 0;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     const RunStats ref = run_phold(load.params, load_options(load, Mode::sequential, 1, 1, seed));
     for (unsigned t : {2u, 4u}) {
@@ -148,13 +160,16 @@ TEST_P(Determinism, SkewedHarnessRollsBackAndAgrees) {
           EXPECT_EQ(r.stats.events_committed, ref.events_committed);
           EXPECT_EQ(r.received, ref.events_committed);
           EXPECT_EQ(r.stats.gvt_violations, 0u);
+          EXPECT_EQ(r.stats.safe_horizon_violations, 0u);
           EXPECT_GT(r.stats.rollbacks, 0u);
           rollbacks += r.stats.rollbacks;
+          safe += r.stats.events_safe;
         }
       }
     }
   }
   RecordProperty("rollbacks", std::to_string(rollbacks));
+  expect_safe_horizon_used(load, safe);
 }
 
 // Seeded random interleavings of the workers' steps and GVT actions (the schedules real threads
@@ -162,7 +177,7 @@ TEST_P(Determinism, SkewedHarnessRollsBackAndAgrees) {
 TEST_P(Determinism, RandomInterleavingsAgree) {
   const Load load = GetParam()();
   const unsigned seeds = test_seeds(10);
-  std::uint64_t rollbacks = 0, migrations = 0;
+  std::uint64_t rollbacks = 0, migrations = 0, safe = 0;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     const RunStats ref = run_phold(load.params, load_options(load, Mode::sequential, 1, 1, seed));
     for (unsigned t : {2u, 3u, 4u}) {
@@ -179,13 +194,16 @@ TEST_P(Determinism, RandomInterleavingsAgree) {
       EXPECT_EQ(s.events_committed, ref.events_committed);
       EXPECT_EQ(model.total_received(), ref.events_committed);
       EXPECT_EQ(s.gvt_violations, 0u);
+      EXPECT_EQ(s.safe_horizon_violations, 0u);
       rollbacks += s.rollbacks;
       migrations += s.lp_migrations;
+      safe += s.events_safe;
     }
   }
   RecordProperty("rollbacks", std::to_string(rollbacks));
   EXPECT_GT(rollbacks, 0u);
   EXPECT_GT(migrations, 0u);
+  expect_safe_horizon_used(load, safe);
 }
 
 INSTANTIATE_TEST_SUITE_P(Loads, Determinism,
@@ -273,6 +291,7 @@ TEST(DeterminismOutput, OutputIdenticalUnderRandomInterleavings) {
       ASSERT_LT(actions, 20'000'000u) << "livelock";
       EXPECT_EQ(h.stats().events_committed, ref.events_committed);
       EXPECT_EQ(h.stats().gvt_violations, 0u);
+      EXPECT_EQ(h.stats().safe_horizon_violations, 0u);
       EXPECT_GT(h.stats().rollbacks, 0u);
       EXPECT_EQ(h.fingerprint(), ref.fingerprint);
     }
@@ -331,6 +350,7 @@ TEST(DeterminismKnobs, WindowGivesTheSameFingerprint) {
         EXPECT_EQ(s.fingerprint, ref.fingerprint) << load.name << " seed " << seed << " T=" << t;
         EXPECT_EQ(s.events_committed, ref.events_committed);
         EXPECT_EQ(s.gvt_violations, 0u);
+        EXPECT_EQ(s.safe_horizon_violations, 0u);
       }
       // Deterministically, with the window keeping worker 0 from running ahead.
       RunOptions o = load_options(load, Mode::optimistic, 2, 7, seed);
@@ -366,6 +386,7 @@ TEST(DeterminismKnobs, ThrottledRunFinishesWithSequentialFingerprint) {
   EXPECT_EQ(s.fingerprint, ref.fingerprint);
   EXPECT_EQ(s.events_committed, ref.events_committed);
   EXPECT_EQ(s.gvt_violations, 0u);
+  EXPECT_EQ(s.safe_horizon_violations, 0u);
   RecordProperty("throttle_rounds", std::to_string(s.throttle_rounds));
   o.memory_mb = 0.375;
   for (unsigned ratio : {8u, 32u}) {
@@ -375,6 +396,7 @@ TEST(DeterminismKnobs, ThrottledRunFinishesWithSequentialFingerprint) {
     EXPECT_EQ(r.fingerprint, ref.fingerprint);
     EXPECT_EQ(r.stats.events_committed, ref.events_committed);
     EXPECT_EQ(r.stats.gvt_violations, 0u);
+    EXPECT_EQ(r.stats.safe_horizon_violations, 0u);
   }
 }
 

@@ -153,6 +153,7 @@ TEST(EventOrder, EqualTimeEventsOrderedBySenderNotArrival) {
     Harness h(*m, options(Mode::optimistic, 2, n, 10.0));
     run_skewed(h.cluster, {16, 3});
     EXPECT_EQ(h.stats().gvt_violations, 0u);
+    EXPECT_EQ(h.stats().safe_horizon_violations, 0u);
     EXPECT_EQ(h.fingerprint(), ref.stats.fingerprint);
   }
   check_converging(m->committed, n);

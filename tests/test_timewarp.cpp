@@ -26,6 +26,7 @@ void expect_like_sequential(Harness& h, ScriptModel& m, const Reference& ref,
                             bool all_cancelled_matched = true) {
   const RunStats s = h.stats();
   EXPECT_EQ(s.gvt_violations, 0u);
+  EXPECT_EQ(s.safe_horizon_violations, 0u);
   EXPECT_EQ(s.events_committed, ref.stats.events_committed);
   EXPECT_EQ(s.events_processed, s.events_committed + s.events_rolled_back);
   EXPECT_EQ(h.fingerprint(), ref.stats.fingerprint);
@@ -325,6 +326,7 @@ TEST(TimeWarp, MovedLpsKeepTheResultAndOneProfileRowPerRound) {
       EXPECT_EQ(h.fingerprint(), ref.fingerprint);
       EXPECT_EQ(s.events_committed, ref.events_committed);
       EXPECT_EQ(s.gvt_violations, 0u);
+      EXPECT_EQ(s.safe_horizon_violations, 0u);
       migrations = s.lp_migrations;
     }
     ASSERT_GT(migrations, 0u);
@@ -709,6 +711,7 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderRandomInterleavings) {
       EXPECT_EQ(h.stats().events_committed, ref.stats.events_committed);
       EXPECT_EQ(m->total_count(), ref.stats.events_committed);
       EXPECT_EQ(h.stats().gvt_violations, 0u);
+      EXPECT_EQ(h.stats().safe_horizon_violations, 0u);
     }
   }
   EXPECT_GE(all_rounds, 64u);  // 16 runs: on average more than 4 rounds checked each
@@ -734,6 +737,7 @@ TEST(TimeWarp, GvtRoundsOnAFreshClusterAreMonotone) {
   }
   EXPECT_GE(h.gvt(), 10.0);
   EXPECT_EQ(h.stats().gvt_violations, 0u);
+  EXPECT_EQ(h.stats().safe_horizon_violations, 0u);
 }
 
 TEST(TimeWarp, NoGvtViolationsUnderRealThreads) {
@@ -752,6 +756,7 @@ TEST(TimeWarp, NoGvtViolationsUnderRealThreads) {
       o.gvt_interval = 64;
       const auto s = run_phold(p, o);
       EXPECT_EQ(s.gvt_violations, 0u);
+      EXPECT_EQ(s.safe_horizon_violations, 0u);
       EXPECT_EQ(s.fingerprint, ref.fingerprint);
       EXPECT_EQ(s.events_committed, ref.events_committed);
       rollbacks += s.rollbacks;

@@ -38,6 +38,32 @@ std::string comparable(const std::string& name, const std::string& text) {
   return at == std::string::npos ? text : text.substr(0, at) + text.substr(text.find('\n', at) + 1);
 }
 
+// The safe horizon on the paper scenario, with real threads and an LP moved every two GVT rounds: a moved LP's pending events travel as messages of the round of the move and can lie
+// below the next rounds' horizon, so its new worker must not run its events as safe until they
+// have arrived (without that rule, runs of the paper scenario undid safe events and crashed).
+TEST(UavSafeHorizon, HoldsWhileLpsMoveBetweenWorkers) {
+  auto paper = [](const std::vector<std::string>& overrides) {
+    Config c = Config::load(std::string(UAVWARP_SOURCE_DIR) + "/configs/paper.toml");
+    for (const auto& o : overrides) c.set(o);
+    return c;
+  };
+  std::uint64_t safe = 0, migrations = 0;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const std::string s = "run.seed=" + std::to_string(seed);
+    const RunOutput ref = run_config(paper({s, "metrics.mnt=1000"}), false);
+    const RunOutput r =
+        run_config(paper({s, "metrics.mnt=1000", "kernel.mode=optimistic", "kernel.threads=2"}),
+                   false, [](RunOptions& o) { o.migrate_every = 2; });
+    EXPECT_EQ(r.stats.fingerprint, ref.stats.fingerprint) << "seed " << seed;
+    EXPECT_EQ(r.stats.safe_horizon_violations, 0u) << "seed " << seed;
+    EXPECT_EQ(r.stats.gvt_violations, 0u) << "seed " << seed;
+    safe += r.stats.events_safe;
+    migrations += r.stats.lp_migrations;
+  }
+  EXPECT_GT(safe, 0u);
+  EXPECT_GT(migrations, 0u);
+}
+
 class UavDeterminism : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
@@ -63,6 +89,7 @@ TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
       if (split_fp == 0) split_fp = r.stats.fingerprint;
       EXPECT_EQ(r.stats.fingerprint, split_fp) << what;
       EXPECT_EQ(r.stats.gvt_violations, 0u) << what;
+      EXPECT_EQ(r.stats.safe_horizon_violations, 0u) << what;
       EXPECT_EQ(r.metrics.asc, ref.metrics.asc) << what;
       EXPECT_EQ(r.metrics.result_fingerprint, ref.metrics.result_fingerprint) << what;
       for (const auto& f : kCompared) {

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <new>
@@ -57,10 +58,13 @@ struct RunOutput {
   std::map<std::string, std::string> files;  // output file name -> contents
 };
 
-// One whole run: the model from `config`, options from its [run]/[kernel] sections, output
-// files read back from a fresh temporary directory.
-inline RunOutput run_config(Config config, bool with_files = true) {
+// One whole run: the model from `config`, options from its [run]/[kernel] sections (then
+// `tweak`, for options no config key reaches), output files read back from a fresh temporary
+// directory.
+inline RunOutput run_config(Config config, bool with_files = true,
+                            const std::function<void(RunOptions&)>& tweak = {}) {
   RunOptions o = read_run_options(config);
+  if (tweak) tweak(o);
   auto made = models::make_model(config, o);
   config.check_unknown();
   auto& model = dynamic_cast<UavModel&>(*made);

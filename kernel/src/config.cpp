@@ -524,6 +524,7 @@ RunOptions read_run_options(Config& c) {
   o.gvt_interval =
       static_cast<unsigned>(c.get_int("kernel.gvt_interval", o.gvt_interval, 1, 1 << 30));
   o.balance = c.get_bool("kernel.balance", o.balance);
+  o.safe_horizon = c.get_bool("kernel.safe_horizon", o.safe_horizon);
   return o;
 }
 

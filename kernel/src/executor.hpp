@@ -101,6 +101,10 @@ class Progress {
   bool printed_ = false;
 };
 
+// The model error of a send below the declared lookahead (lock-step and optimistic modes).
+std::string lookahead_violation(std::string_view mode, const Model& model, ActorId src,
+                                const Event& e, Time delay, Time lookahead, Time now);
+
 double peak_rss_mb();
 double seconds_since(std::chrono::steady_clock::time_point t0);
 

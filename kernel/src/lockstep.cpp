@@ -96,16 +96,10 @@ Worker::Worker(Shared& sh, unsigned id)
 void Worker::send(Event* e, Time delay) {
   const Time la = sh_.setup.model.lookahead();
   if (delay < la) {
-    const ActorId src = cur_actor_;
-    const std::string type = sh_.setup.model.message_name(e->type_);
+    const std::string msg =
+        lookahead_violation("lock-step", sh_.setup.model, cur_actor_, *e, delay, la, cur_key_->time);
     pool_.release(e);
-    char buf[256];
-    std::snprintf(
-        buf, sizeof buf,
-        "lock-step mode: actor %u sent a '%s' message with delay %.17g, below the model's "
-        "lookahead %.17g (at time %.17g)",
-        src, type.c_str(), delay, la, cur_key_->time);
-    fail(buf);
+    fail(msg);
     return;
   }
   outbox[sh_.worker_of_lp[sh_.setup.lp_of[e->dst_]]].push_back(e);

@@ -56,6 +56,9 @@ struct ProcessedEntry {
   std::uint64_t rng_counter;
   std::uint32_t state_len;
   bool saved;
+  // Below the safe horizon when it ran: no straggler or anti-message can reach it, so it saved no
+  // state and kept no records of what it sent.
+  bool safe;
 };
 
 // Rollbacks by the type of the event that caused them. The table spans all of MsgType so that no
@@ -97,6 +100,13 @@ struct alignas(64) Lp {
   LpId id;
   EventKey freed_key = kMinKey;
   Index commit_idx = 0;
+  // One past the newest safe entry (0: none yet). Nothing at or before it can roll back, and the
+  // entry after it, if not safe itself, starts a checkpoint epoch.
+  Index safe_end = 0;
+  // A moved LP's pending events travel to its new worker as messages of the round the move
+  // happened in, and may lie below the safe horizon of the rounds before the next: until that
+  // round is seen, none of its events is safe.
+  std::uint64_t safe_from_round = 0;
   std::optional<std::pair<EventKey, std::string>> error;
   LpStats reported;  // stats at the last profile row
   // The latest GVT round whose commit (and profile row) this LP has had: a worker it moves to
@@ -246,6 +256,7 @@ class Worker final : public Engine {
     message_log_ = setup_.message_log;
     balance_ = o.balance && sh.setup.threads > 1;
     migrate_every_ = o.migrate_every;
+    safe_horizon_ = o.safe_horizon && lookahead_ > 0;
   }
 
   void add_lp(Lp* lp) {
@@ -256,8 +267,17 @@ class Worker final : public Engine {
   // Engine --------------------------------------------------------------------------------------
   Event* allocate(std::size_t payload) override { return pool_.allocate(payload); }
 
-  void send(Event* e, Time) override {
-    if (!in_init_) cur_lp_->sent.push_back(e);
+  void send(Event* e, Time delay) override {
+    // The safe horizon rests on every send keeping the lookahead: one below it is the model's
+    // error, reported as lock-step reports it once the event commits, and never delivered.
+    if (delay < lookahead_) [[unlikely]] {
+      const std::string msg = lookahead_violation("optimistic", setup_.model, cur_actor_, *e,
+                                                  delay, lookahead_, cur_key_->time);
+      pool_.release(e);
+      fail(msg);
+      return;
+    }
+    if (!in_init_ && !cur_safe_) cur_lp_->sent.push_back(e);
     route(e);
   }
 
@@ -317,6 +337,7 @@ class Worker final : public Engine {
       since_flush_ += n;
       if (since_flush_ >= flush_every_) flush_sends();
     }
+    if (idling_) idle_ns_ += idle_episode_ns();
     slot_.finished.store(true, std::memory_order_release);
   }
 
@@ -377,7 +398,21 @@ class Worker final : public Engine {
       while (const std::size_t n = ring->pop(batch, kReceiveBatch)) f(batch, n);
     }
   }
-  void deliver(Event* e) {
+  void deliver(Event* e) { take_in(e); }
+
+  // A message from another worker. One whose LP has moved on since it was sent is passed on to
+  // the LP's worker as it is: its colour kept and neither its receipt nor a send counted, so
+  // that for GVT it is still in transit from its sender. (Counted here and sent again in this
+  // worker's colour, a message of the old colour could still be on its way when the round it
+  // belongs to completes, below the round's GVT + lookahead: the safe horizon would not hold.)
+  void take_in(Event* e) {
+    const unsigned owner = sh_.worker_of_lp[setup_.lp_of[e->dst_]].load(std::memory_order_acquire);
+    if (owner != id_) [[unlikely]] {
+      Outbox& o = outbox_[owner];
+      o.events.push_back(e);
+      if (flush_every_ == 1 || o.events.size() - o.head >= kFlushMessages) flush_to(owner);
+      return;
+    }
     account_receipt(e);
     receive(e);
   }
@@ -417,6 +452,10 @@ class Worker final : public Engine {
   const CauseCount& cause(MsgType t) const { return causes_[t]; }
   bool finished() const { return finished_; }
   std::uint64_t gvt_violations() const { return gvt_violations_; }
+  std::uint64_t events_safe() const { return events_safe_; }
+  std::uint64_t safe_violations() const { return safe_violations_; }
+  std::uint64_t events_coasted() const { return coasted_; }
+  double idle_seconds() const { return static_cast<double>(idle_ns_) * 1e-9; }
   std::uint64_t my_round() const { return my_round_; }
 
   // The loop's steps, public so that tests can drive a worker by hand (OptimisticHarness).
@@ -471,10 +510,7 @@ class Worker final : public Engine {
     // Until handled they count as in transit, as in the ring: neither received (so no GVT round
     // can complete without them) nor pending. The step-by-step harness (flush_every_ == 1)
     // handles them at once.
-    for (Event* e : staged_) {
-      account_receipt(e);
-      receive(e);
-    }
+    for (Event* e : staged_) take_in(e);
     staged_.clear();
     for_each_received([&](Event* const* batch, std::size_t n) {
       for (std::size_t i = 0; i < n; ++i) {
@@ -485,10 +521,7 @@ class Worker final : public Engine {
         staged_.insert(staged_.end(), batch, batch + n);
         return;
       }
-      for (std::size_t i = 0; i < n; ++i) {
-        account_receipt(batch[i]);
-        receive(batch[i]);
-      }
+      for (std::size_t i = 0; i < n; ++i) take_in(batch[i]);
     });
     // Handling one deferred event may defer more (anti-messages of a rollback); index loop.
     for (std::size_t i = 0; i < deferred_.size(); ++i) receive(deferred_[i]);
@@ -704,15 +737,26 @@ class Worker final : public Engine {
       ++gvt_violations_;  // GVT promised nothing below it would run again
     ActorBase& a = *actors_[e->dst_];
     Lp& lp = *sh_.lp_store[a.lp_];
-    ProcessedEntry pe{e, lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0, false};
-    if (lp.force_ckpt || lp.since_ckpt >= lp.chi) {
-      pe.checkpoint = true;
-      lp.epoch = lp.processed.end();
-      lp.since_ckpt = 0;
-      lp.force_ckpt = false;
+    ProcessedEntry pe{e, lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0, false,
+                      false};
+    cur_safe_ = e->key_.time < safe_ && safe_round_ >= lp.safe_from_round;
+    if (cur_safe_) {
+      // Nothing can undo it: no snapshot, no send records. The next event that is not safe
+      // starts a checkpoint epoch, so no rollback restores a state from before this one.
+      pe.safe = true;
+      lp.safe_end = lp.processed.end() + 1;
+      lp.force_ckpt = true;
+      ++events_safe_;
+    } else {
+      if (lp.force_ckpt || lp.since_ckpt >= lp.chi) {
+        pe.checkpoint = true;
+        lp.epoch = lp.processed.end();
+        lp.since_ckpt = 0;
+        lp.force_ckpt = false;
+      }
+      ++lp.since_ckpt;
+      if (a.saved_epoch_ != lp.epoch) save_state(lp, a, pe);
     }
-    ++lp.since_ckpt;
-    if (a.saved_epoch_ != lp.epoch) save_state(lp, a, pe);
     cur_lp_ = &lp;
     cur_key_ = &e->key_;
     cur_actor_ = e->dst_;
@@ -724,6 +768,7 @@ class Worker final : public Engine {
     }
     lp.processed.push_back(pe);
     lp.lvt = e->key_;
+    cur_safe_ = false;
     ++lp.stats.processed;
     ++processed_;
   }
@@ -745,6 +790,8 @@ class Worker final : public Engine {
       for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s]);
       sent_end = pe.sent_begin;
       push_pending(pe.ev);
+      if (pe.safe) [[unlikely]]
+        ++safe_violations_;  // the horizon promised that this could not happen
       ++lp.stats.rolled_back;
       ++rolled_back_;
     }
@@ -769,6 +816,7 @@ class Worker final : public Engine {
     lp.epoch = c;
     lp.since_ckpt = static_cast<std::uint32_t>(first - c);
     lp.force_ckpt = (c == first);
+    coasted_ += first - c;
     for (Index i = c; i < first; ++i) {  // coast forward
       const Event* ev = lp.processed[i].ev;
       ctx_.bind(*actors_[ev->dst_], ev->key_, /*silent=*/true);
@@ -858,6 +906,10 @@ class Worker final : public Engine {
         seen_round_ = k;
       }
       if (seen_round_ == seen) return;
+      if (safe_horizon_) {
+        safe_ = gvt_ + lookahead_;
+        safe_round_ = seen_round_;
+      }
       adapt_lead(gvt_);
       if (!(gvt_ < end_) || sh_.fail_round.load(std::memory_order_acquire) <= done)
         finished_ = true;
@@ -1031,6 +1083,7 @@ class Worker final : public Engine {
   void give_away(Lp& lp, unsigned to) {
     lps_.erase(std::find(lps_.begin(), lps_.end(), &lp));
     moving_.clear();
+    lp.safe_from_round = my_round_ + 1;  // the moving events are counted in that round
     heap_.remove_if([&](Event* e) {
       if (&lp_of(e) != &lp) return false;
       pending_bytes_ -= static_cast<std::int64_t>(EventPool::block_bytes(e->size_class_));
@@ -1212,7 +1265,10 @@ class Worker final : public Engine {
       lp.force_ckpt = true;  // the next event starts a fresh checkpoint
     } else {
       keep = ci;
-      while (!lp.processed[keep].checkpoint) --keep;
+      // At or before the newest safe entry nothing rolls back; past it, the entries start with a
+      // checkpoint, so the walk back ends there at the latest.
+      if (ci > lp.safe_end)
+        while (!lp.processed[keep].checkpoint) --keep;
     }
     if (keep == begin) return;
     // Read before the release: a released block may at once be reused by the worker that owns it.
@@ -1316,6 +1372,16 @@ class Worker final : public Engine {
   std::uint64_t primary_ = 0;
   std::uint64_t secondary_ = 0;
   std::uint64_t gvt_violations_ = 0;
+  // The safe horizon: GVT + lookahead as of the latest round seen. Every message not yet sent
+  // comes from an event at or above GVT, so it lands at or above this; every message of the
+  // round's cut was received, and handled, before the round completed.
+  bool safe_horizon_ = false;
+  double safe_ = -kInf;
+  std::uint64_t safe_round_ = 0;  // the round whose GVT gave safe_
+  bool cur_safe_ = false;
+  std::uint64_t events_safe_ = 0;
+  std::uint64_t safe_violations_ = 0;
+  std::uint64_t coasted_ = 0;
   std::unique_ptr<CauseCount[], decltype(&std::free)> causes_{
       static_cast<CauseCount*>(std::calloc(kMsgTypes, sizeof(CauseCount))), &std::free};
 };
@@ -1492,6 +1558,10 @@ class Cluster {
       s.primary_rollbacks += w->primary();
       s.secondary_rollbacks += w->secondary();
       s.gvt_violations += w->gvt_violations();
+      s.events_safe += w->events_safe();
+      s.safe_horizon_violations += w->safe_violations();
+      s.events_coasted += w->events_coasted();
+      s.idle_seconds.push_back(w->idle_seconds());
     }
     for (std::size_t t = 0; t < kMsgTypes; ++t) {
       RollbackCause c;

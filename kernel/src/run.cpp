@@ -168,6 +168,18 @@ void Progress::finish() {
   if (printed_) std::fputc('\n', stderr);
 }
 
+std::string lookahead_violation(std::string_view mode, const Model& model, ActorId src,
+                                const Event& e, Time delay, Time lookahead, Time now) {
+  const std::string type = model.message_name(e.type_);
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "%.*s mode: actor %u sent a '%s' message with delay %.17g, below the model's "
+                "lookahead %.17g (at time %.17g)",
+                static_cast<int>(mode.size()), mode.data(), src, type.c_str(), delay, lookahead,
+                now);
+  return buf;
+}
+
 double peak_rss_mb() {
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
@@ -187,9 +199,9 @@ void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::ti
   s.actors = setup.actors.size();
   s.seed = setup.options.seed;
   s.end_time = setup.options.end_time;
-  s.efficiency = s.events_processed ? static_cast<double>(s.events_committed) /
-                                          static_cast<double>(s.events_processed)
-                                    : 1.0;
+  // Coasting forward re-executes events: work done, like any processed event.
+  const std::uint64_t work = s.events_processed + s.events_coasted;
+  s.efficiency = work ? static_cast<double>(s.events_committed) / static_cast<double>(work) : 1.0;
   s.committed_events_per_second =
       s.wall_seconds > 0 ? static_cast<double>(s.events_committed) / s.wall_seconds : 0.0;
   s.peak_rss_mb = peak_rss_mb();
@@ -242,11 +254,21 @@ std::string stats_json(const RunStats& s) {
   num("lp_migrations", s.lp_migrations);
   num("throttle_rounds", s.throttle_rounds);
   num("gvt_violations", s.gvt_violations);
+  num("events_coasted", s.events_coasted);
+  num("events_safe", s.events_safe);
+  num("safe_horizon_violations", s.safe_horizon_violations);
   num("efficiency", s.efficiency);
   num("wall_seconds", s.wall_seconds);
   num("committed_events_per_second", s.committed_events_per_second);
   num("peak_rss_mb", s.peak_rss_mb);
   str("fingerprint", to_hex(s.fingerprint));
+  o += "  \"idle_seconds\": [";
+  for (std::size_t i = 0; i < s.idle_seconds.size(); ++i) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%s%.9g", i ? ", " : "", s.idle_seconds[i]);
+    o += buf;
+  }
+  o += "],\n";
   o += "  \"per_lp\": [";
   for (std::size_t i = 0; i < s.per_lp.size(); ++i) {
     const auto& l = s.per_lp[i];

@@ -35,6 +35,9 @@ struct RunOptions {
       1024;  // events a worker processes between GVT rounds (measured best on PHOLD)
   // Move LPs from a worker that waits less to one that waits more (optimistic mode, T >= 2).
   bool balance = true;
+  // Optimistic mode: run events below GVT + lookahead without saving state or keeping send
+  // records (nothing can roll them back). Off only to measure what it saves.
+  bool safe_horizon = true;
   // Tests: move one LP every migrate_every GVT rounds, whatever the load; 0 = never.
   unsigned migrate_every = 0;
   // Reporting.
@@ -83,6 +86,12 @@ struct RunStats {
   std::uint64_t fingerprint = 0;
   // Kernel self-check: events below GVT that ran again or rolled back (always 0 when correct).
   std::uint64_t gvt_violations = 0;
+  // Optimistic mode: events re-executed to coast forward from a checkpoint (work, counted in
+  // efficiency); events run below the safe horizon; safe events rolled back (always 0).
+  std::uint64_t events_coasted = 0;
+  std::uint64_t events_safe = 0;
+  std::uint64_t safe_horizon_violations = 0;
+  std::vector<double> idle_seconds;  // optimistic mode: per worker, time spent waiting
   std::vector<LpStats> per_lp;
   std::vector<RollbackCause> rollback_causes;  // optimistic mode: non-zero types, by type id
 };

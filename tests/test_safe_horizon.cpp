@@ -1,0 +1,119 @@
+// The optimistic executor's safe horizon: events below GVT + lookahead run without saving state
+// and are never rolled back or cancelled, across seeds, interleavings, LP moves and lookaheads
+// from none to larger than the run; a send below the lookahead is a model error, as in lock-step.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "test_support.hpp"
+
+namespace uwtest {
+namespace {
+
+phold::Params phold_with_lookahead(Time lookahead) {
+  phold::Params p;
+  p.actors = 96;
+  p.remote = 0.5;
+  p.lookahead = lookahead;
+  p.mean = 0.5;
+  return p;
+}
+
+RunOptions optimistic(unsigned t, unsigned k, std::uint64_t seed, Time end) {
+  RunOptions o = options(Mode::optimistic, t, k, end, seed);
+  if (seed % 2 == 1) o.migrate_every = 2 + static_cast<unsigned>(seed % 4);  // LPs on the move
+  if (seed % 3 == 0) o.gvt_interval = 64;
+  return o;
+}
+
+// Lookaheads from a small share of the mean delay to one far beyond the run's length: the same
+// results as sequential, safe events wherever the lookahead leaves room, none ever undone.
+TEST(SafeHorizon, SafeEventsAreNeverRolledBackAtAnyLookahead) {
+  const unsigned seeds = test_seeds(6);
+  for (const Time la : {0.05, 0.5, 2.0, 100.0}) {
+    std::uint64_t safe = 0, processed = 0, rollbacks = 0;
+    for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
+      SCOPED_TRACE("lookahead " + std::to_string(la) + " seed " + std::to_string(seed));
+      const auto p = phold_with_lookahead(la);
+      const Time end = la > 10 ? 2000.0 : 40.0;
+      const RunStats ref = run_phold(p, options(Mode::sequential, 1, 1, end, seed));
+      ASSERT_GT(ref.events_committed, 500u);
+      for (unsigned t : {1u, 2u, 3u}) {
+        const RunStats s = run_phold(p, optimistic(t, 7, seed, end));
+        EXPECT_EQ(s.fingerprint, ref.fingerprint) << "T=" << t;
+        EXPECT_EQ(s.events_committed, ref.events_committed) << "T=" << t;
+        EXPECT_EQ(s.safe_horizon_violations, 0u) << "T=" << t;
+        EXPECT_EQ(s.gvt_violations, 0u) << "T=" << t;
+        EXPECT_LE(s.events_safe, s.events_committed);
+        safe += s.events_safe;
+        processed += s.events_processed;
+        if (t >= 2) rollbacks += s.rollbacks;
+      }
+      // The same interleaving machinery that the GVT oracle uses, with seeded schedules.
+      phold::PholdModel model(p);
+      Harness h(model, optimistic(3, 7, seed, end));
+      ASSERT_LT(run_interleaved(h.cluster, seed * 7 + 1), 20'000'000u) << "livelock";
+      const RunStats s = h.stats();
+      EXPECT_EQ(h.fingerprint(), ref.fingerprint);
+      EXPECT_EQ(s.safe_horizon_violations, 0u);
+      safe += s.events_safe;
+      rollbacks += s.rollbacks;
+    }
+    EXPECT_GT(safe, 0u) << "lookahead " << la << ": no event ran below the horizon";
+    EXPECT_LE(safe, processed);
+    if (la < 1.0) {
+      EXPECT_GT(rollbacks, 0u) << "lookahead " << la << ": nothing rolled back";
+    }
+  }
+}
+
+// With no lookahead the horizon is GVT itself: nothing is below it.
+TEST(SafeHorizon, ZeroLookaheadRunsNothingSafe) {
+  auto p = phold_with_lookahead(0.0);
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const RunStats ref = run_phold(p, options(Mode::sequential, 1, 1, 30.0, seed));
+    const RunStats s = run_phold(p, optimistic(2, 7, seed, 30.0));
+    EXPECT_EQ(s.fingerprint, ref.fingerprint);
+    EXPECT_EQ(s.events_safe, 0u);
+    EXPECT_EQ(s.safe_horizon_violations, 0u);
+  }
+}
+
+// kernel.safe_horizon = false: every event saves its state as before, with the same results.
+TEST(SafeHorizon, TurnedOffRunsNothingSafeAndAgrees) {
+  const auto p = phold_with_lookahead(0.5);
+  const RunStats ref = run_phold(p, options(Mode::sequential, 1, 1, 40.0, 5));
+  RunOptions o = optimistic(2, 7, 5, 40.0);
+  const RunStats on = run_phold(p, o);
+  o.safe_horizon = false;
+  const RunStats off = run_phold(p, o);
+  EXPECT_GT(on.events_safe, 0u);
+  EXPECT_EQ(off.events_safe, 0u);
+  EXPECT_EQ(on.fingerprint, ref.fingerprint);
+  EXPECT_EQ(off.fingerprint, ref.fingerprint);
+}
+
+// The horizon rests on the declared lookahead: a committed send below it stops an optimistic run
+// with the message lock-step gives, naming the mode, actor, message and delay.
+TEST(SafeHorizon, ASendBelowTheLookaheadIsAModelError) {
+  for (const Mode mode : {Mode::optimistic, Mode::lockstep}) {
+    ScriptModel m(4, ScriptModel::StateKind::plain, 1.0);
+    for (ActorId a = 0; a < 4; ++a) m.init(a, {kSelf, 1.0 + a, 1});
+    m.on(1, {{kSelf, 1.5, 2}});
+    m.on(2, {{1, 0.25, 3}});  // below the lookahead of 1.0
+    RunOptions o = options(mode, 2, 4, 50.0);
+    try {
+      (void)uavwarp::run(m, o);
+      FAIL() << "no error for a send below the lookahead";
+    } catch (const RunError& e) {
+      const std::string what = e.what();
+      const std::string prefix = mode == Mode::optimistic ? "optimistic" : "lock-step";
+      EXPECT_EQ(what.rfind(prefix + " mode: actor ", 0), 0u) << what;
+      EXPECT_NE(what.find("with delay 0.25, below the model's lookahead 1"), std::string::npos)
+          << what;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace uwtest
