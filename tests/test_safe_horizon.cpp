@@ -84,6 +84,10 @@ TEST(SafeHorizon, TurnedOffRunsNothingSafeAndAgrees) {
   const auto p = phold_with_lookahead(0.5);
   const RunStats ref = run_phold(p, options(Mode::sequential, 1, 1, 40.0, 5));
   RunOptions o = optimistic(2, 7, 5, 40.0);
+  // A window as wide as the lookahead: every event that runs past the first GVT round is below
+  // the horizon of the round it runs in, however the threads are scheduled.
+  o.window = p.lookahead;
+  o.adaptive_window = false;
   const RunStats on = run_phold(p, o);
   o.safe_horizon = false;
   const RunStats off = run_phold(p, o);

@@ -654,9 +654,15 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderSkew) {
         prev = g;
         std::uint64_t committed = 0;
         for (LpId l = 0; l < h.setup.lps; ++l) committed += c.lp(l).stats.committed;
-        const auto below = static_cast<std::uint64_t>(
-            std::lower_bound(times.begin(), times.end(), g) - times.begin());
-        EXPECT_EQ(committed, below) << "GVT " << g << " after round " << rounds;
+        const auto below = [&](double t) {
+          return static_cast<std::uint64_t>(std::lower_bound(times.begin(), times.end(), t) -
+                                            times.begin());
+        };
+        // Every event below GVT has run for good, and none at or past the safe horizon (GVT +
+        // lookahead) has committed: events between the two commit as soon as they run when
+        // their LP has nothing uncommitted.
+        EXPECT_GE(committed, below(g)) << "GVT " << g << " after round " << rounds;
+        EXPECT_LE(committed, below(g + la)) << "GVT " << g << " after round " << rounds;
       });
       EXPECT_EQ(bad_rounds, 0u) << "run_gvt_round left a round incomplete";
       EXPECT_GT(rounds, 3u);

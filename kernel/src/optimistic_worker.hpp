@@ -283,6 +283,11 @@ class Worker final : public Engine {
 
   void emit(ChannelId ch, std::span<const std::byte> bytes) override {
     const RecordHeader h{*cur_key_, cur_actor_, ch, 0, static_cast<std::uint32_t>(bytes.size())};
+    if (cur_eager_) {  // committed as soon as the event has run: straight to its batch
+      eager_.order.push_back(eager_.data.size());
+      append_record(eager_.data, h, bytes.data());
+      return;
+    }
     write_record(cur_lp_->out.append(record_span(h.len)), h, bytes.data());
   }
 
@@ -740,11 +745,14 @@ class Worker final : public Engine {
     ProcessedEntry pe{e, lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0, false,
                       false};
     cur_safe_ = e->key_.time < safe_ && safe_round_ >= lp.safe_from_round;
+    // Safe, and everything its LP ran before is committed: commit it as soon as it has run.
+    const bool eager = cur_safe_ && lp.commit_idx == lp.processed.end();
+    cur_eager_ = eager;
+    const std::size_t eager_mark = eager_.order.size();
     if (cur_safe_) {
       // Nothing can undo it: no snapshot, no send records. The next event that is not safe
       // starts a checkpoint epoch, so no rollback restores a state from before this one.
       pe.safe = true;
-      lp.safe_end = lp.processed.end() + 1;
       lp.force_ckpt = true;
       ++events_safe_;
     } else {
@@ -766,11 +774,60 @@ class Worker final : public Engine {
       const MessageLogRecord rec{e->dst_, e->type_};
       emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});
     }
-    lp.processed.push_back(pe);
-    lp.lvt = e->key_;
-    cur_safe_ = false;
+    cur_safe_ = cur_eager_ = false;
     ++lp.stats.processed;
     ++processed_;
+    lp.lvt = e->key_;
+    if (eager) {
+      if (!(lp.error && lp.error->first == e->key_)) {
+        commit_now(lp, e);
+        return;
+      }
+      // An event that failed keeps to the ordinary path, where the run stops on the earliest
+      // error: its records go back to the LP's tentative output.
+      for (std::size_t i = eager_mark; i < eager_.order.size(); ++i) {
+        const auto* hdr = reinterpret_cast<const RecordHeader*>(eager_.data.data() + eager_.order[i]);
+        write_record(lp.out.append(record_span(hdr->len)), *hdr,
+                     reinterpret_cast<const std::byte*>(hdr) + sizeof(RecordHeader));
+      }
+      if (eager_mark < eager_.order.size()) eager_.data.resize(eager_.order[eager_mark]);
+      eager_.order.resize(eager_mark);
+    }
+    if (pe.safe) lp.safe_end = lp.processed.end() + 1;  // one past the entry pushed now
+    lp.processed.push_back(pe);
+  }
+
+  // Commits a safe event of an LP with nothing uncommitted, right after it ran: its fingerprint
+  // and statistics now, its output records (emit() wrote them to eager_) when GVT passes them (a
+  // worker's batches to the commit thread stay sorted and increasing), the event back to the pool
+  // while its lines are still in cache.
+  void commit_now(Lp& lp, Event* e) {
+    sh_.fp.commit(*e);
+    ++lp.stats.committed;
+    ++committed_;
+    lp.freed_key = e->key_;
+    pool_.release(e);
+  }
+
+  // Moves the eagerly committed records below g into a round's batch.
+  void take_eager_records(double g, RecordBatch& batch) {
+    if (eager_.order.empty()) return;
+    bool all = batch.order.empty();
+    for (std::size_t i = 0; all && i < eager_.order.size(); ++i)
+      all = eager_.header(i).key.time < g;
+    if (all) {  // the usual case: GVT has passed all of them
+      std::swap(eager_, batch);
+      eager_.clear();
+      return;
+    }
+    eager_rest_.clear();
+    for (const std::uint64_t off : eager_.order) {
+      const auto* hdr = reinterpret_cast<const RecordHeader*>(eager_.data.data() + off);
+      RecordBatch& to = hdr->key.time < g ? batch : eager_rest_;
+      to.order.push_back(to.data.size());
+      append_record(to.data, *hdr, eager_.data.data() + off + sizeof(RecordHeader));
+    }
+    std::swap(eager_, eager_rest_);
   }
 
   // Rollback ------------------------------------------------------------------------------------
@@ -1009,6 +1066,7 @@ class Worker final : public Engine {
   // point.
   void fossil_collect(double g, std::uint64_t round) {
     Handoff h = take_spare();
+    take_eager_records(g, h.records);
     const double wall = seconds_since(sh_.t0);
     LpStats wsum;
     for (Lp* lpp : lps_) {
@@ -1379,6 +1437,8 @@ class Worker final : public Engine {
   double safe_ = -kInf;
   std::uint64_t safe_round_ = 0;  // the round whose GVT gave safe_
   bool cur_safe_ = false;
+  bool cur_eager_ = false;
+  RecordBatch eager_, eager_rest_;  // output of eagerly committed events, GVT not yet past it
   std::uint64_t events_safe_ = 0;
   std::uint64_t safe_violations_ = 0;
   std::uint64_t coasted_ = 0;
