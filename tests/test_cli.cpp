@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include "cli_support.hpp"
+
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -14,30 +17,9 @@
 namespace {
 
 namespace fs = std::filesystem;
-
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// Appends ` 'word'` (written as appends: g++ 12 warns falsely on "literal" + std::string&&).
-void append_word(std::string& cmd, const std::string& word) {
-  cmd += " '";
-  for (char c : word) {
-    if (c == '\'')
-      cmd += "'\\''";
-    else
-      cmd += c;
-  }
-  cmd += '\'';
-}
+using uwcli::append_word;
+using uwcli::read_file;
+using uwcli::Result;
 
 // The value of "key": "..." or "key": 123 in stats JSON; empty when absent.
 std::string json_value(const std::string& json, const std::string& key) {
@@ -295,6 +277,26 @@ TEST_F(CliTest, FlagsOverrideFile) {
   const std::string back = tiny_stats({"--seed=1"});
   EXPECT_EQ(json_value(back, "seed"), "1");
   EXPECT_EQ(json_value(back, "fingerprint"), base);
+}
+
+// A complete run says so; optimistic runs report each worker's waiting; the UAV model's twin
+// (run before the kernel's clock starts) has its own time.
+TEST_F(CliTest, StatsJsonHasStatusIdleTimesAndTheTwinsTime) {
+  const std::string opt = tiny_stats({"--mode", "optimistic", "--threads", "2", "--lps", "4"});
+  EXPECT_EQ(json_value(opt, "status"), "complete");
+  const auto idle = opt.find("\"idle_seconds\": [");
+  ASSERT_NE(idle, std::string::npos) << opt;
+  const std::string list = opt.substr(idle, opt.find(']', idle) - idle);
+  EXPECT_EQ(std::count(list.begin(), list.end(), ','), 1) << "one figure per worker: " << list;
+  EXPECT_EQ(json_value(opt, "safe_horizon_violations"), "0");
+  EXPECT_EQ(json_value(opt, "twin_wall_seconds"), "0") << "PHOLD has no twin";
+  const std::string small = std::string(UAVWARP_SOURCE_DIR) + "/configs/small.toml";
+  const Result r =
+      run({"run", small, "--quiet", "--stats-json", p("u.json"), "--set", "run.end_time=200"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string uav = read_file(path("u.json"));
+  EXPECT_GT(std::stod(json_value(uav, "twin_wall_seconds")), 0.0) << uav;
+  EXPECT_EQ(json_value(uav, "idle_seconds"), "[]") << "sequential: no workers to wait";
 }
 
 }  // namespace

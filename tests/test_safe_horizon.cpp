@@ -121,3 +121,31 @@ TEST(SafeHorizon, ASendBelowTheLookaheadIsAModelError) {
 
 }  // namespace
 }  // namespace uwtest
+
+namespace uwtest {
+namespace {
+
+// Coasting forward re-executes events: work, counted in efficiency with the processed events.
+TEST(OptimisticStats, CoastedEventsAreCountedAsWork) {
+  auto p = phold_with_lookahead(0.05);
+  p.remote = 1.0;
+  RunOptions o = options(Mode::optimistic, 2, 7, 30.0, 3, /*chi=*/4);
+  const auto r = run_phold_skewed(p, o, {16, 3});
+  ASSERT_TRUE(r.finished);
+  EXPECT_GT(r.stats.rollbacks, 0u);
+  EXPECT_GT(r.stats.events_coasted, 0u) << "a rollback inside a 4-event epoch coasts forward";
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    o.seed = seed;
+    const RunStats s = run_phold(p, o);
+    const double work = static_cast<double>(s.events_processed + s.events_coasted);
+    EXPECT_DOUBLE_EQ(s.efficiency, static_cast<double>(s.events_committed) / work);
+    ASSERT_EQ(s.idle_seconds.size(), 2u) << "one figure per worker";
+    for (double i : s.idle_seconds) EXPECT_GE(i, 0.0);
+  }
+  const RunStats seq = run_phold(p, options(Mode::sequential, 1, 1, 30.0, 1));
+  EXPECT_TRUE(seq.idle_seconds.empty());
+  EXPECT_EQ(seq.events_coasted, 0u);
+}
+
+}  // namespace
+}  // namespace uwtest

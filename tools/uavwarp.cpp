@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "compare.hpp"
 #include "registry.hpp"
 #include "sweep.hpp"
 #include "uavwarp/config.hpp"
@@ -40,6 +41,9 @@ constexpr const char* kHelp =
     R"(usage: uavwarp run CONFIG [options]       run the simulation CONFIG describes
        uavwarp validate CONFIG [options]  check CONFIG, print every effective value
        uavwarp sweep SWEEP.toml [...]     run a grid of scenarios (see 'uavwarp sweep --help')
+       uavwarp compare CONFIG [...]       run CONFIG sequentially, in lock-step and optimistically,
+                                          check the fingerprints, tabulate and plot wall times
+                                          (see 'uavwarp compare --help')
        uavwarp view OUTDIR [...]          open the Simulation Viewer on a run's output directory
                                           (see 'uavwarp view --help')
        uavwarp --help
@@ -129,7 +133,7 @@ void parse_option(Args& a, int argc, char** argv, int& i) {
 Args parse_args(int argc, char** argv) {
   Args a;
   const std::string expected =
-      "expected 'run', 'validate', 'sweep' or 'view' (see 'uavwarp --help')";
+      "expected 'run', 'validate', 'sweep', 'compare' or 'view' (see 'uavwarp --help')";
   if (argc < 2) throw UsageError("missing subcommand: " + expected);
   a.command = argv[1];
   if (a.command == "--help" || a.command == "-h" || a.command == "help") {
@@ -252,7 +256,8 @@ int run(const Args& a) {
   }
 
   try {
-    const uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
+    uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
+    stats.twin_wall_seconds = c.model->auxiliary_wall_seconds();
     c.model->after_run(stats);
     c.model->output_status().throw_if_failed();
     const std::string json = uavwarp::stats_json(stats);
@@ -300,6 +305,7 @@ int main(int argc, char** argv) {
   // consistent, instead of the signal killing the process mid-record.
   ::signal(SIGXFSZ, SIG_IGN);
   if (argc >= 2 && std::string_view(argv[1]) == "sweep") return sweep_main(argc - 1, argv + 1);
+  if (argc >= 2 && std::string_view(argv[1]) == "compare") return compare_main(argc - 1, argv + 1);
   if (argc >= 2 && std::string_view(argv[1]) == "view")
     return uavwarp::view::view_main(argc - 1, argv + 1);
   try {

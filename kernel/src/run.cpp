@@ -261,6 +261,7 @@ std::string stats_json(const RunStats& s) {
   num("wall_seconds", s.wall_seconds);
   num("committed_events_per_second", s.committed_events_per_second);
   num("peak_rss_mb", s.peak_rss_mb);
+  num("twin_wall_seconds", s.twin_wall_seconds);
   str("fingerprint", to_hex(s.fingerprint));
   o += "  \"idle_seconds\": [";
   for (std::size_t i = 0; i < s.idle_seconds.size(); ++i) {

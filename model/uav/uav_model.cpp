@@ -1,5 +1,6 @@
 #include "uav/uav_model.hpp"
 
+#include <chrono>
 #include <cstdio>
 #include <string>
 
@@ -91,7 +92,10 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
 
 void UavModel::prepare(const RunOptions& options) {
   if (mnt_known_ || sc_.layout.targets == 0) return;
+  const auto t0 = std::chrono::steady_clock::now();
   metrics_.mnt = measure_mnt(sc_.p, options);
+  twin_wall_seconds_ =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   metrics_.mnt_measured = true;
   mnt_known_ = true;
 }

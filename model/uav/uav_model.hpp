@@ -36,6 +36,7 @@ class UavModel final : public Model {
   std::vector<LpId> partition(LpId lps) const override;
   void open_outputs(const std::string& out_dir) override;
   void prepare(const RunOptions& options) override;
+  double auxiliary_wall_seconds() const override { return twin_wall_seconds_; }
   void after_run(const RunStats& stats) override;
   void on_commit(const OutputRecord& record) override;
   std::uint64_t finish() override;
@@ -62,6 +63,7 @@ class UavModel final : public Model {
   std::unique_ptr<Collector> collector_;
   Metrics metrics_;
   bool mnt_known_ = false;
+  double twin_wall_seconds_ = 0;
 };
 
 }  // namespace uavwarp::uav

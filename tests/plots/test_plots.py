@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""tools/plot_sweep.py and tools/profile_report.py on real output of the uavwarp binary.
+"""tools/plot_sweep.py and tools/profile_report.py on real output of the uavwarp binary, and
+tools/plot_compare.py on a compare.csv written here.
 
 usage: test_plots.py [--uavwarp PATH] [--source DIR] [unittest options]
 (defaults: $UAVWARP_BIN or DIR/build/uavwarp, and the repository holding this file)
@@ -47,6 +48,7 @@ def load_tool(name):
 
 plot_sweep = load_tool("plot_sweep")
 profile_report = load_tool("profile_report")
+plot_compare = load_tool("plot_compare")
 
 
 def run(cmd, **kw):
@@ -278,6 +280,62 @@ class BenchPlots(FigureFiles, unittest.TestCase):
     def test_missing_file_is_exit_2(self):
         missing = os.path.join(self.tmp.name, "nope.csv")
         self.assert_exit_2([sys.executable, os.path.join(TOOLS, "plot_sweep.py"), missing], missing)
+
+
+# ---------------------------------------------------------------- uavwarp compare CSVs
+COMPARE_HEADER = ["mode", "threads", "lps", "rep", "wall_seconds", "events_committed",
+                  "efficiency", "rollbacks", "peak_rss_mb", "fingerprint"]
+
+
+class ComparePlots(unittest.TestCase):
+    """Bars are per-configuration medians; xN is the median of per-round ratios to sequential."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="uavwarp-compare-plots-")
+        self.csv = os.path.join(self.tmp.name, "compare.csv")
+        self.walls = {("sequential", 1): [4.0, 2.0, 3.0], ("lockstep", 2): [2.0, 2.0, 1.0],
+                      ("optimistic", 2): [1.0, 4.0, 1.5], ("lockstep", 8): [3.0, 1.0, 2.0],
+                      ("optimistic", 8): [0.5, 1.0, 1.0]}
+        rows = [[mode, 1 if mode == "sequential" else 2, k, rep + 1, w, 100, 1.0, 0, 10.0, "ab"]
+                for (mode, k), walls in self.walls.items() for rep, w in enumerate(walls)]
+        write_csv(self.csv, COMPARE_HEADER, rows)
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def test_cli_writes_the_png(self):
+        out = os.path.join(self.tmp.name, "fig.png")
+        r = run([sys.executable, os.path.join(TOOLS, "plot_compare.py"), self.csv, "--out", out])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.strip(), out)
+        with open(out, "rb") as f:
+            self.assertEqual(f.read(8), PNG_SIGNATURE)
+        self.assertEqual(sorted(os.listdir(self.tmp.name)), ["compare.csv", "fig.png"])
+
+    def test_bars_and_speedups_match_the_csv(self):
+        ax = plot_compare.build_figure(self.csv).axes[0]
+        seq = self.walls[("sequential", 1)]
+        texts = [t.get_text() for t in ax.texts]
+        for (mode, k), walls in self.walls.items():
+            self.assertAlmostEqual(by_gid(ax, f"{mode}:{k}").get_height(), sorted(walls)[1])
+            if mode != "sequential":
+                ratio = sorted(s / w for s, w in zip(seq, walls))[1]
+                self.assertIn(f"x{ratio:.2f}", texts)
+        self.assertEqual([t.get_text() for t in ax.get_xticklabels()],
+                         ["sequential", "K=2", "K=8"])
+
+    def test_missing_column_is_exit_2(self):
+        write_csv(self.csv, ["mode", "threads", "lps", "rep"], [["sequential", 1, 1, 1]])
+        r = run([sys.executable, os.path.join(TOOLS, "plot_compare.py"), self.csv])
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn(f"{self.csv}: missing column 'wall_seconds'", r.stderr)
+
+    def test_empty_csv_is_exit_2(self):
+        write_csv(self.csv, COMPARE_HEADER, [])
+        r = run([sys.executable, os.path.join(TOOLS, "plot_compare.py"), self.csv])
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("no data rows", r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.tmp.name, "compare.png")))
 
 
 # ---------------------------------------------------------------- --profile CSVs

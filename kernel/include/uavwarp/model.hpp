@@ -55,6 +55,8 @@ class Model {
   // Called once before the run, before open_outputs(). A model may run auxiliary simulations here
   // (the UAV model runs its target-free twin to measure the mean navigation time).
   virtual void prepare(const RunOptions& options) { (void)options; }
+  // Wall time those auxiliary simulations took (reported as twin_wall_seconds; 0: none ran).
+  virtual double auxiliary_wall_seconds() const { return 0.0; }
   // Called once after a successful run with the kernel's statistics (e.g. to write a summary).
   virtual void after_run(const RunStats& stats) { (void)stats; }
 

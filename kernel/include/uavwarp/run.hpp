@@ -83,6 +83,9 @@ struct RunStats {
   double wall_seconds = 0;
   double committed_events_per_second = 0;
   double peak_rss_mb = 0;
+  // Wall time of Model::prepare() before the run (the UAV model's target-free twin), filled in
+  // by the front end that called it; not part of wall_seconds.
+  double twin_wall_seconds = 0;
   std::uint64_t fingerprint = 0;
   // Kernel self-check: events below GVT that ran again or rolled back (always 0 when correct).
   std::uint64_t gvt_violations = 0;
