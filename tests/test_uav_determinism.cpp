@@ -38,9 +38,10 @@ std::string comparable(const std::string& name, const std::string& text) {
   return at == std::string::npos ? text : text.substr(0, at) + text.substr(text.find('\n', at) + 1);
 }
 
-// The safe horizon on the paper scenario, with real threads and an LP moved every two GVT rounds: a moved LP's pending events travel as messages of the round of the move and can lie
-// below the next rounds' horizon, so its new worker must not run its events as safe until they
-// have arrived (without that rule, runs of the paper scenario undid safe events and crashed).
+// The safe horizon on the paper scenario, with real threads and an LP moved every two GVT rounds: a
+// moved LP's pending events travel as messages of the round of the move and can lie below the next
+// rounds' horizon, so its new worker must not run its events as safe until they have arrived
+// (without that rule, runs of the paper scenario undid safe events and crashed).
 TEST(UavSafeHorizon, HoldsWhileLpsMoveBetweenWorkers) {
   auto paper = [](const std::vector<std::string>& overrides) {
     Config c = Config::load(std::string(UAVWARP_SOURCE_DIR) + "/configs/paper.toml");

@@ -96,8 +96,8 @@ Worker::Worker(Shared& sh, unsigned id)
 void Worker::send(Event* e, Time delay) {
   const Time la = sh_.setup.model.lookahead();
   if (delay < la) {
-    const std::string msg =
-        lookahead_violation("lock-step", sh_.setup.model, cur_actor_, *e, delay, la, cur_key_->time);
+    const std::string msg = lookahead_violation("lock-step", sh_.setup.model, cur_actor_, *e, delay,
+                                                la, cur_key_->time);
     pool_.release(e);
     fail(msg);
     return;

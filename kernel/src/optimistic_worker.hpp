@@ -271,8 +271,8 @@ class Worker final : public Engine {
     // The safe horizon rests on every send keeping the lookahead: one below it is the model's
     // error, reported as lock-step reports it once the event commits, and never delivered.
     if (delay < lookahead_) [[unlikely]] {
-      const std::string msg = lookahead_violation("optimistic", setup_.model, cur_actor_, *e,
-                                                  delay, lookahead_, cur_key_->time);
+      const std::string msg = lookahead_violation("optimistic", setup_.model, cur_actor_, *e, delay,
+                                                  lookahead_, cur_key_->time);
       pool_.release(e);
       fail(msg);
       return;
@@ -575,6 +575,10 @@ class Worker final : public Engine {
       return;
     }
     if (e->key_ < lp.lvt) {
+      // Below an event already committed (a safe one commits as soon as it runs): nothing can
+      // undo that one, and the horizon promised that this could not happen.
+      if (e->key_ < lp.freed_key) [[unlikely]]
+        ++safe_violations_;
       ++primary_;
       ++causes_[e->type_].primary;
       rollback(lp, first_after(lp, e->key_));
@@ -742,8 +746,8 @@ class Worker final : public Engine {
       ++gvt_violations_;  // GVT promised nothing below it would run again
     ActorBase& a = *actors_[e->dst_];
     Lp& lp = *sh_.lp_store[a.lp_];
-    ProcessedEntry pe{e, lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0, false,
-                      false};
+    ProcessedEntry pe{e,     lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0,
+                      false, false};
     cur_safe_ = e->key_.time < safe_ && safe_round_ >= lp.safe_from_round;
     // Safe, and everything its LP ran before is committed: commit it as soon as it has run.
     const bool eager = cur_safe_ && lp.commit_idx == lp.processed.end();
@@ -786,7 +790,8 @@ class Worker final : public Engine {
       // An event that failed keeps to the ordinary path, where the run stops on the earliest
       // error: its records go back to the LP's tentative output.
       for (std::size_t i = eager_mark; i < eager_.order.size(); ++i) {
-        const auto* hdr = reinterpret_cast<const RecordHeader*>(eager_.data.data() + eager_.order[i]);
+        const auto* hdr =
+            reinterpret_cast<const RecordHeader*>(eager_.data.data() + eager_.order[i]);
         write_record(lp.out.append(record_span(hdr->len)), *hdr,
                      reinterpret_cast<const std::byte*>(hdr) + sizeof(RecordHeader));
       }
@@ -1471,9 +1476,9 @@ class ProfileWriter {
     for (auto it = rows.begin(); it != stop; ++it) {
       const ProfileRow& r = *it;
       f_.printf("%llu,%.6f,%.17g,%s,%lld,%u,%.17g,%llu,%llu,%llu,%llu\n",
-                static_cast<unsigned long long>(r.round), r.wall, r.gvt,
-                r.lp < 0 ? "worker" : "lp", static_cast<long long>(r.lp < 0 ? r.worker : r.lp),
-                r.worker, r.lvt, static_cast<unsigned long long>(r.delta.processed),
+                static_cast<unsigned long long>(r.round), r.wall, r.gvt, r.lp < 0 ? "worker" : "lp",
+                static_cast<long long>(r.lp < 0 ? r.worker : r.lp), r.worker, r.lvt,
+                static_cast<unsigned long long>(r.delta.processed),
                 static_cast<unsigned long long>(r.delta.committed),
                 static_cast<unsigned long long>(r.delta.rolled_back),
                 static_cast<unsigned long long>(r.delta.rollbacks));

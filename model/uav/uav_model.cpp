@@ -94,8 +94,7 @@ void UavModel::prepare(const RunOptions& options) {
   if (mnt_known_ || sc_.layout.targets == 0) return;
   const auto t0 = std::chrono::steady_clock::now();
   metrics_.mnt = measure_mnt(sc_.p, options);
-  twin_wall_seconds_ =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  twin_wall_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   metrics_.mnt_measured = true;
   mnt_known_ = true;
 }
