@@ -337,11 +337,11 @@ class OutputDirectory : public ::testing::Test {
   }
   TempDir tmp_;
   const fs::path& root_ = tmp_.path;
-  // Waits until the run has opened its streams (utility.csv exists), so that what follows
-  // happens during the run; fails the test if the run ends first.
+  // Waits until the run has opened its streams (trajectory.bin, the last, exists), so that what
+  // follows happens during the run; fails the test if the run ends first.
   void wait_for_streams(pid_t pid) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (!fs::exists(root_ / "out" / "utility.csv")) {
+    while (!fs::exists(root_ / "out" / "trajectory.bin")) {
       int status = 0;
       ASSERT_EQ(::waitpid(pid, &status, WNOHANG), 0) << "the run ended before opening its files";
       ASSERT_LT(std::chrono::steady_clock::now(), deadline);
@@ -385,6 +385,27 @@ TEST_F(OutputDirectory, MadeReadOnlyDuringARun) {
   }
   const json j = json::parse(slurp(root_ / "stats-outside.json"));
   EXPECT_EQ(j.at("status"), "output_error");
+}
+
+// Read-only before the run: the check before any simulation fails on the first file it would
+// create, and nothing is left anywhere (the statistics outside the directory included).
+TEST_F(OutputDirectory, ReadOnlyBeforeTheRunFailsAtOnceAndLeavesNothing) {
+  fs::create_directories(root_ / "out");
+  fs::permissions(root_ / "out", fs::perms::owner_read | fs::perms::owner_exec |
+                                     fs::perms::group_read | fs::perms::group_exec |
+                                     fs::perms::others_read | fs::perms::others_exec);
+  Limits lim;
+  if (::geteuid() == 0) {
+    lim.user = 65534;
+    ASSERT_EQ(::chown((root_ / "out").c_str(), 65534, 65534), 0);
+    ASSERT_EQ(::chown(root_.c_str(), 65534, 65534), 0);
+  }
+  const Child r = run_child(args(), lim);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(r.err, std::string("uavwarp: error: ").append((root_ / "out").string()) +
+                       "/stats.json: create failed: Permission denied\n");
+  EXPECT_TRUE(fs::is_empty(root_ / "out"));
+  EXPECT_FALSE(fs::exists(root_ / "stats-outside.json"));
 }
 
 TEST_F(OutputDirectory, RemovedDuringARun) {

@@ -246,16 +246,22 @@ int run(const Args& a) {
       if (in_out && !same_file(a.stats_json, own))
         stats_files.push_back(std::make_unique<PendingResultFile>(a.stats_json));
     }
-    c.model->open_outputs(a.out_dir);
   } catch (const OutputError&) {
     throw;
   } catch (const uavwarp::OutputError&) {
     throw;
   } catch (const std::exception& e) {
-    throw OutputError(e.what());  // open_outputs reports a file it cannot create
+    throw OutputError(e.what());
   }
 
   try {
+    try {
+      c.model->open_outputs(a.out_dir);  // a file it cannot create: OutputError, handled below
+    } catch (const uavwarp::OutputError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw OutputError(e.what());
+    }
     uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
     stats.twin_wall_seconds = c.model->auxiliary_wall_seconds();
     c.model->after_run(stats);
