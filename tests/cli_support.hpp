@@ -2,10 +2,14 @@
 // wrote (the CLI and compare tests).
 #pragma once
 
+#include <sys/wait.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace uwcli {
 
@@ -31,6 +35,25 @@ inline void append_word(std::string& cmd, const std::string& word) {
       cmd += c;
   }
   cmd += '\'';
+}
+
+// Runs `prefix words...` through the shell with no input, its output in dir/stdout and
+// dir/stderr; returns the exit code (128 + signal when killed) and what it printed.
+inline Result run_command(std::string prefix, const std::vector<std::string>& words,
+                          const std::filesystem::path& dir) {
+  std::string cmd = std::move(prefix);
+  for (const auto& w : words) append_word(cmd, w);
+  cmd += " >";
+  append_word(cmd, (dir / "stdout").string());
+  cmd += " 2>";
+  append_word(cmd, (dir / "stderr").string());
+  cmd += " </dev/null";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = read_file(dir / "stdout");
+  r.err = read_file(dir / "stderr");
+  return r;
 }
 
 }  // namespace uwcli

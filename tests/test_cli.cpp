@@ -47,20 +47,9 @@ class CliTest : public ::testing::Test {
   }
 
   Result run(const std::vector<std::string>& args) const {
-    std::string cmd;
-    append_word(cmd, UAVWARP_BIN);
-    for (const auto& a : args) append_word(cmd, a);
-    cmd += " >";
-    append_word(cmd, p("stdout"));
-    cmd += " 2>";
-    append_word(cmd, p("stderr"));
-    cmd += " </dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    r.out = read_file(path("stdout"));
-    r.err = read_file(path("stderr"));
-    return r;
+    std::string bin;
+    append_word(bin, UAVWARP_BIN);
+    return uwcli::run_command(bin, args, dir_);
   }
 
   // A rejected command: exit 2, one "uavwarp: error:" message naming `needles`, nothing created.

@@ -76,18 +76,7 @@ class CompareTest : public ::testing::Test {
     if (!env.empty()) append_word(cmd, env);
     append_word(cmd, UAVWARP_BIN);
     append_word(cmd, "compare");
-    for (const auto& a : args) append_word(cmd, a);
-    cmd += " >";
-    append_word(cmd, p("stdout"));
-    cmd += " 2>";
-    append_word(cmd, p("stderr"));
-    cmd += " </dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    r.out = read_file(p("stdout"));
-    r.err = read_file(p("stderr"));
-    return r;
+    return uwcli::run_command(cmd, args, dir_);
   }
 
   bool tmp_empty() const { return fs::is_empty(dir_ / "tmp"); }

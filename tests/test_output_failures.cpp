@@ -334,6 +334,23 @@ class OutputDirectory : public ::testing::Test {
  protected:
   void SetUp() override {
     fs::permissions(root_, fs::perms::all);  // the unprivileged child writes in here
+    fs::create_directories(root_ / "out");
+  }
+  // Root writes into a read-only directory regardless: as root, the child runs as nobody, who
+  // owns the directories.
+  Limits unprivileged() {
+    Limits lim;
+    if (::geteuid() == 0) {
+      lim.user = 65534;
+      EXPECT_EQ(::chown((root_ / "out").c_str(), 65534, 65534), 0);
+      EXPECT_EQ(::chown(root_.c_str(), 65534, 65534), 0);
+    }
+    return lim;
+  }
+  void make_out_read_only() {
+    using fs::perms;
+    fs::permissions(root_ / "out", perms::owner_read | perms::owner_exec | perms::group_read |
+                                       perms::group_exec | perms::others_read | perms::others_exec);
   }
   TempDir tmp_;
   const fs::path& root_ = tmp_.path;
@@ -358,19 +375,9 @@ class OutputDirectory : public ::testing::Test {
 };
 
 TEST_F(OutputDirectory, MadeReadOnlyDuringARun) {
-  fs::create_directories(root_ / "out");
-  Limits lim;
-  if (::geteuid() == 0) {
-    // Root writes into a read-only directory regardless: run the child as nobody.
-    lim.user = 65534;
-    ASSERT_EQ(::chown((root_ / "out").c_str(), 65534, 65534), 0);
-    ASSERT_EQ(::chown(root_.c_str(), 65534, 65534), 0);
-  }
-  const Spawned child = spawn(args(), lim);
+  const Spawned child = spawn(args(), unprivileged());
   wait_for_streams(child.pid);
-  fs::permissions(root_ / "out", fs::perms::owner_read | fs::perms::owner_exec |
-                                     fs::perms::group_read | fs::perms::group_exec |
-                                     fs::perms::others_read | fs::perms::others_exec);
+  make_out_read_only();
   const Child r = wait_for(child);
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_EQ(r.err.rfind(std::string("uavwarp: error: ").append((root_ / "out").string()) + "/", 0),
@@ -390,16 +397,8 @@ TEST_F(OutputDirectory, MadeReadOnlyDuringARun) {
 // Read-only before the run: the check before any simulation fails on the first file it would
 // create, and nothing is left anywhere (the statistics outside the directory included).
 TEST_F(OutputDirectory, ReadOnlyBeforeTheRunFailsAtOnceAndLeavesNothing) {
-  fs::create_directories(root_ / "out");
-  fs::permissions(root_ / "out", fs::perms::owner_read | fs::perms::owner_exec |
-                                     fs::perms::group_read | fs::perms::group_exec |
-                                     fs::perms::others_read | fs::perms::others_exec);
-  Limits lim;
-  if (::geteuid() == 0) {
-    lim.user = 65534;
-    ASSERT_EQ(::chown((root_ / "out").c_str(), 65534, 65534), 0);
-    ASSERT_EQ(::chown(root_.c_str(), 65534, 65534), 0);
-  }
+  const Limits lim = unprivileged();
+  make_out_read_only();
   const Child r = run_child(args(), lim);
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_EQ(r.err, std::string("uavwarp: error: ").append((root_ / "out").string()) +
