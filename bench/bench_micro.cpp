@@ -8,8 +8,10 @@
 #include <cereal/types/vector.hpp>
 #include <cstdint>
 #include <memory>
+#include <random>
 #include <vector>
 
+#include "event_heap.hpp"
 #include "event_pool.hpp"
 #include "pending_set.hpp"
 #include "phold/phold.hpp"
@@ -21,6 +23,7 @@
 namespace {
 
 using namespace uavwarp;
+using detail::EventHeap;
 using detail::EventPool;
 using detail::PendingSet;
 
@@ -46,11 +49,12 @@ std::vector<Event> make_events(std::size_t n) {
 }
 
 // Hold model: N pending; pop the minimum, push it back at its time + Exp(1). The classic
-// steady-state workload of a discrete-event simulator's future-event list.
-void BM_PendingHold(benchmark::State& state) {
+// steady-state workload of a discrete-event simulator's future-event list. BM_PendingHold is the
+// kernel's PendingSet (the heap under a far list), BM_EventHeapHold the heap alone.
+template <class Set>
+void hold(benchmark::State& state, Set& ps) {
   const auto n = static_cast<std::size_t>(state.range(0));
   std::vector<Event> evs = make_events(n);
-  PendingSet ps;
   ps.reserve(n);
   for (Event& e : evs) ps.push(&e);
   const auto& t = exp_table();
@@ -66,7 +70,51 @@ void BM_PendingHold(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
   state.counters["pending"] = static_cast<double>(n);
 }
+void BM_PendingHold(benchmark::State& state) {
+  PendingSet ps;
+  hold(state, ps);
+}
+void BM_EventHeapHold(benchmark::State& state) {
+  EventHeap h;
+  hold(state, h);
+}
 BENCHMARK(BM_PendingHold)->Arg(1 << 10)->Arg(1 << 14)->Arg(1 << 18)->Arg(1 << 20);
+BENCHMARK(BM_EventHeapHold)->Arg(1 << 10)->Arg(1 << 14)->Arg(1 << 18)->Arg(1 << 20);
+
+// A time-stepped model (the UAV scenarios): N actors, every event at a whole time slice, every
+// event sends one to a random actor exactly one slice (the lookahead) later, so all pending events
+// share two times and the order among them comes from the keys. PendingSet gets the lookahead as
+// its width, as the executors give it.
+template <class Set>
+void slices(benchmark::State& state, Set& ps) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  std::vector<Event> evs(n);
+  std::uint64_t seq = 0;
+  std::mt19937_64 g(11);
+  for (std::size_t i = 0; i < n; ++i) {
+    evs[i].key_ = EventKey{0.0, 0, static_cast<ActorId>(g() % n), seq++};
+    ps.push(&evs[i]);
+  }
+  for (auto _ : state) {
+    Event* e = ps.pop();
+    e->key_.time += 1.0;
+    e->key_.src = static_cast<ActorId>(g() % n);
+    e->key_.seq = seq++;
+    ps.push(e);
+    benchmark::DoNotOptimize(e);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+void BM_PendingSlices(benchmark::State& state) {
+  PendingSet ps(1.0);
+  slices(state, ps);
+}
+void BM_EventHeapSlices(benchmark::State& state) {
+  EventHeap h;
+  slices(state, h);
+}
+BENCHMARK(BM_PendingSlices)->Arg(1 << 10)->Arg(1 << 14)->Arg(1 << 17);
+BENCHMARK(BM_EventHeapSlices)->Arg(1 << 10)->Arg(1 << 14)->Arg(1 << 17);
 
 // Raw throughput: push N, then pop N (items = push+pop pairs). Covers the growth phase that the
 // hold model never sees, e.g. after init() fills the set.

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstring>
+#include <limits>
 #include <mutex>
 #include <numeric>
 #include <random>
@@ -242,6 +243,174 @@ TEST(PendingSet, RemoveIfKeepsHeapOrderForEveryResidue) {
       for (Event* e : all) pool.release(e);
     }
   }
+}
+
+// A simulation's own traffic: pushes relative to the last popped time, as executors make them.
+// Time-stepped (every delay a whole slice: the sorted run), continuous (exponential delays: the
+// heap), zero-delay sends, stragglers below the current time (optimistic rollbacks) and removals,
+// for widths from none (estimated) to far past the spread, against a multiset.
+struct PendingLoad {
+  const char* name;
+  bool stepped;
+  Time width;
+};
+
+class PendingSetLoad : public ::testing::TestWithParam<PendingLoad> {};
+
+TEST_P(PendingSetLoad, PopsInKeyOrderAndKeepsTheInvariants) {
+  const PendingLoad load = GetParam();
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    EventPool pool;
+    PendingSet set(load.width);
+    std::multiset<EventKey> ref;
+    std::mt19937_64 g(seed);
+    std::exponential_distribution<double> exp(1.0);
+    std::uint64_t seq = 0;
+    Time now = 0;
+    auto push = [&](Time t) {
+      Event* e = pool.allocate(0);
+      e->key_ = {t, static_cast<std::uint32_t>(g() % 2), static_cast<ActorId>(g() % 64), seq++};
+      set.push(e);
+      ref.insert(e->key_);
+    };
+    for (int i = 0; i < 500; ++i) push(load.stepped ? 0.0 : exp(g));
+    for (int round = 0; round < 30000; ++round) {
+      const auto op = g() % 1000;
+      if (op < 20) {
+        push(now);  // zero delay
+      } else if (op < 30) {
+        push(std::max(0.0, now - exp(g)));  // a straggler
+      } else if (op < 33) {
+        const ActorId victim = static_cast<ActorId>(g() % 64);
+        std::size_t removed = 0;
+        set.remove_if([&](Event* e) {
+          if (e->key_.src != victim) return false;
+          pool.release(e);
+          ++removed;
+          return true;
+        });
+        std::size_t expect = 0;
+        for (auto it = ref.begin(); it != ref.end();)
+          if (it->src == victim) {
+            it = ref.erase(it);
+            ++expect;
+          } else {
+            ++it;
+          }
+        ASSERT_EQ(removed, expect);
+      } else if (!ref.empty()) {
+        ASSERT_FALSE(set.empty());
+        ASSERT_EQ(set.top_time(), ref.begin()->time);
+        ASSERT_EQ(set.top().key, *ref.begin());
+        ASSERT_EQ(set.top_event()->key_, *ref.begin());
+        Event* e = set.pop();
+        ASSERT_EQ(e->key_, *ref.begin()) << load.name << " seed " << seed << " round " << round;
+        ref.erase(ref.begin());
+        now = e->key_.time;
+        pool.release(e);
+        // Each event sends one on, as a model does (a slice later, or an exponential delay).
+        push(now + (load.stepped ? 1.0 + 0.5 * static_cast<double>(g() % 2) : 0.1 + exp(g)));
+      }
+      ASSERT_EQ(set.size(), ref.size());
+      ASSERT_EQ(set.empty(), ref.empty());
+    }
+    while (!ref.empty()) {
+      Event* e = set.pop();
+      ASSERT_EQ(e->key_, *ref.begin());
+      ref.erase(ref.begin());
+      pool.release(e);
+    }
+    EXPECT_TRUE(set.empty());
+    if (load.width < 100) {  // (a width past the spread never needs the far list)
+      EXPECT_GT(set.refills(), 0u) << load.name;
+      // Few distinct times go through the sorted run, distinct ones through the heap. (The
+      // stragglers seed new slice lattices, so a wider width sees more distinct times.)
+      if (load.stepped && load.width == 1.0)
+        EXPECT_GT(set.sorted_refills(), set.refills() / 2) << load.name;
+      else if (load.stepped)
+        EXPECT_GT(set.sorted_refills(), set.refills() / 8) << load.name;
+      else
+        EXPECT_LT(set.sorted_refills(), set.refills() / 10 + 1) << load.name;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Loads, PendingSetLoad,
+                         ::testing::Values(PendingLoad{"stepped_lookahead", true, 1.0},
+                                           PendingLoad{"stepped_estimated", true, 0.0},
+                                           PendingLoad{"stepped_narrow", true, 0.25},
+                                           PendingLoad{"stepped_wide", true, 1000.0},
+                                           PendingLoad{"continuous_lookahead", false, 0.1},
+                                           PendingLoad{"continuous_estimated", false, 0.0},
+                                           PendingLoad{"continuous_wide", false, 1000.0}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+// Lock-step's use: a window's sends are pushed after the window has run, take_below moves the
+// next window into the near tier, pop_near runs it. Windows of uneven width and sends past the
+// next window (leftovers in the near tier at the next take_below) included.
+TEST(PendingSet, TakeBelowRunsEachWindowInKeyOrder) {
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    EventPool pool;
+    PendingSet set(1.0);
+    std::multiset<EventKey> ref;
+    std::mt19937_64 g(seed);
+    std::uint64_t seq = 0;
+    std::vector<Event*> outbox;
+    auto make = [&](Time t) {
+      Event* e = pool.allocate(0);
+      e->key_ = {t, 0, static_cast<ActorId>(g() % 16), seq++};
+      ref.insert(e->key_);
+      return e;
+    };
+    for (int i = 0; i < 200; ++i) set.push(make(static_cast<double>(g() % 3)));
+    std::size_t popped = 0;
+    while (!ref.empty()) {
+      const Time start = set.min_time();
+      ASSERT_EQ(start, ref.begin()->time);
+      const Time la = (g() % 2) ? 1.0 : 0.5;  // as if the window's width changed
+      const Time end = start + la;
+      set.take_below(end);
+      while (!set.near_empty() && set.near_top_time() < end) {
+        Event* e = set.pop_near();
+        ASSERT_EQ(e->key_, *ref.begin()) << "seed " << seed;
+        ref.erase(ref.begin());
+        if (++popped < 20000) {
+          // Sends at least one lookahead on; some far past the next window.
+          const Time d = la + ((g() % 4 == 0) ? static_cast<double>(g() % 5) : 0.0);
+          outbox.push_back(make(e->key_.time + d));
+        }
+        pool.release(e);
+      }
+      if (!ref.empty() && outbox.empty()) ASSERT_FALSE(set.empty());
+      for (Event* e : outbox) set.push(e);
+      outbox.clear();
+      ASSERT_EQ(set.size(), ref.size());
+    }
+    EXPECT_TRUE(set.empty());
+    EXPECT_EQ(set.min_time(), std::numeric_limits<Time>::infinity());
+  }
+}
+
+TEST(PendingSet, EventsAtInfinityComeLastAndAllComeOut) {
+  EventPool pool;
+  PendingSet set(1.0);
+  const Time inf = std::numeric_limits<Time>::infinity();
+  std::vector<EventKey> expect;
+  std::uint64_t seq = 0;
+  for (Time t : {inf, 3.0, inf, 0.5, 7.0, inf}) {
+    Event* e = pool.allocate(0);
+    e->key_ = {t, 0, 0, seq++};
+    expect.push_back(e->key_);
+    set.push(e);
+  }
+  std::sort(expect.begin(), expect.end());
+  std::vector<EventKey> got;
+  while (!set.empty()) {
+    Event* e = set.pop();
+    got.push_back(e->key_);
+    pool.release(e);
+  }
+  EXPECT_EQ(got, expect);
 }
 
 // ---- event pool ----

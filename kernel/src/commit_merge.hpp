@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <span>
 #include <vector>
 
 #include "executor.hpp"
@@ -56,6 +57,28 @@ struct RecordBatch {
     return *reinterpret_cast<const RecordHeader*>(data.data() + order[i]);
   }
 };
+
+// Delivers every record of `batches` (each sorted by key) in key order, in place: lock-step's
+// per-window merge, where every record is deliverable at once and nothing needs keeping.
+inline void deliver_merged(std::span<const RecordBatch* const> batches, CommitSink& sink) {
+  constexpr std::size_t kMax = 64;  // more workers than this go through CommitMerger instead
+  std::size_t next[kMax] = {};
+  const std::size_t n = batches.size();
+  for (;;) {
+    std::size_t best = n;
+    for (std::size_t s = 0; s < n; ++s) {
+      if (next[s] >= batches[s]->order.size()) continue;
+      if (best == n || batches[s]->header(next[s]).key < batches[best]->header(next[best]).key)
+        best = s;
+    }
+    if (best == n) return;
+    const RecordBatch& b = *batches[best];
+    const RecordHeader& h = b.header(next[best]);
+    const std::byte* bytes = b.data.data() + b.order[next[best]] + sizeof(RecordHeader);
+    sink.deliver({h.key, h.actor, h.channel, {bytes, h.len}});
+    ++next[best];
+  }
+}
 
 class CommitMerger {
  public:

@@ -65,6 +65,7 @@ class Worker final : public Engine {
   PendingSet heap_;
   const EventKey* cur_key_ = nullptr;
   ActorId cur_actor_ = 0;
+  Time lookahead_;  // the model's, read once: send() is the hot path
 };
 
 struct Shared {
@@ -79,6 +80,7 @@ struct Shared {
   // shared (bench/bench_concurrency: see kernel/README.md).
   std::barrier<> barrier;
   std::vector<std::unique_ptr<Worker>> workers;
+  std::vector<const RecordBatch*> batches;  // the workers' records_, for the merge
   std::vector<unsigned> worker_of_lp;
   std::vector<LpStats> per_lp;  // entry l written only by the worker owning LP l
   std::atomic<bool> failed{false};
@@ -91,11 +93,13 @@ Worker::Worker(Shared& sh, unsigned id)
       sh_(sh),
       id_(id),
       ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())),
-      pool_(&sh.depot) {}
+      pool_(&sh.depot),
+      heap_(sh.setup.model.lookahead()),
+      lookahead_(sh.setup.model.lookahead()) {}
 
 void Worker::send(Event* e, Time delay) {
-  const Time la = sh_.setup.model.lookahead();
-  if (delay < la) {
+  const Time la = lookahead_;
+  if (delay < la) [[unlikely]] {
     const std::string msg = lookahead_violation("lock-step", sh_.setup.model, cur_actor_, *e, delay,
                                                 la, cur_key_->time);
     pool_.release(e);
@@ -116,8 +120,11 @@ void Worker::init_actor(ActorId a) {
 void Worker::process_window(Time window_end) {
   const auto actors = sh_.setup.actors;
   const bool log = sh_.setup.message_log;
-  while (!heap_.empty() && heap_.top_time() < window_end) {
-    Event* e = heap_.pop();
+  // The window's events, and nothing pushed meanwhile (every send waits in an outbox), so they
+  // come out of the near tier in order without a refill in between.
+  heap_.take_below(window_end);
+  while (!heap_.near_empty() && heap_.near_top_time() < window_end) {
+    Event* e = heap_.pop_near();
     cur_key_ = &e->key_;
     cur_actor_ = e->dst_;
     ctx_.bind(*actors[e->dst_], e->key_);
@@ -159,12 +166,16 @@ void Worker::run() {
         sh_.failure = first_error->second;
         sh_.failed.store(true, std::memory_order_relaxed);
       } else {
-        CommitMerger merger(sh_.workers.size());
-        for (std::size_t w = 0; w < sh_.workers.size(); ++w) {
-          merger.add(w, sh_.workers[w]->records_);
-          sh_.workers[w]->records_.clear();
+        // Each worker's records are in key order already (it ran its events in order): merged
+        // in place, no copy.
+        if (sh_.batches.size() <= 64) {
+          deliver_merged(sh_.batches, sh_.sink);
+        } else {
+          CommitMerger merger(sh_.batches.size());
+          for (std::size_t w = 0; w < sh_.batches.size(); ++w) merger.add(w, *sh_.batches[w]);
+          merger.deliver_below(kInf, sh_.sink);
         }
-        merger.deliver_below(kInf, sh_.sink);
+        for (auto& w : sh_.workers) w->records_.clear();
         if (sh_.sink.failed()) sh_.failed.store(true, std::memory_order_relaxed);
       }
       ++sh_.windows;
@@ -184,7 +195,7 @@ void Worker::take_inbound() {
     for (Event* e : w->outbox[id_]) heap_.push(e);
     w->outbox[id_].clear();
   }
-  next_time = heap_.empty() ? kInf : heap_.top_time();
+  next_time = heap_.min_time();
 }
 
 void Worker::release_all() {
@@ -206,8 +217,10 @@ RunStats run_lockstep(Setup& setup) {
   const auto t0 = std::chrono::steady_clock::now();
   CommitSink sink(setup.model, setup.options.message_log_path);
   Shared sh(setup, sink);
-  for (unsigned w = 0; w < setup.threads; ++w)
+  for (unsigned w = 0; w < setup.threads; ++w) {
     sh.workers.push_back(std::make_unique<Worker>(sh, w));
+    sh.batches.push_back(&sh.workers.back()->records_);
+  }
   sh.worker_of_lp.resize(setup.lps);
   for (LpId l = 0; l < setup.lps; ++l)
     sh.worker_of_lp[l] = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);

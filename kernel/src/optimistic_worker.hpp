@@ -242,7 +242,8 @@ class Worker final : public Engine {
         slot_(sh.slots[id]),
         id_(id),
         ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())),
-        pool_(&sh.depot, /*prefetch_next=*/true) {
+        pool_(&sh.depot, /*prefetch_next=*/true),
+        heap_(sh.setup.model.lookahead()) {
     const auto& o = setup_.options;
     end_ = o.end_time;
     window_ = o.window;

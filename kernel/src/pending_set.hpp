@@ -1,149 +1,247 @@
-// The pending-event set: a 4-ary min-heap of (time, event) pairs. Only the time is stored inline:
-// it decides almost every comparison, and a 16-byte entry puts a node's four children in one
-// 64-byte line (the storage is offset so that every sibling group is line-aligned), half the
-// memory traffic of inline full keys. Equal times fall back to the events' (gen, src, seq).
+// The pending-event set: the near future in order, the far future in an unordered list.
+//
+// Events at or above the threshold are appended to `far_` in O(1). Below it they are in order:
+// when the near tier is empty and the top is asked for, every far event below the earliest far
+// time plus a width moves into it at once, and the threshold moves up to that bound. A
+// time-stepped model sends every message one time slice (its lookahead) ahead, so with the width
+// at the lookahead no send touches the ordered part, and that part holds one slice instead of
+// two. It is the two-tier special case of Tang and Goh's ladder queue. Lock-step, which knows its
+// windows, moves exactly one window into the near tier at a time (take_below).
+//
+// The near tier is ordered one of two ways, chosen at each refill from the times it moves:
+// - mostly equal times (the UAV scenarios: every UAV ticks at the same instant): a sorted run of
+//   full keys, popped from the front. In a heap, equal times are decided by the events' keys in
+//   their (cold) headers at every level; here each header is read once, in the refill.
+// - mostly distinct times (PHOLD): the EventHeap, built in O(n); it decides on the inline time
+//   alone (sorting them cost PHOLD's lock-step 20% of its samples).
+// Events pushed below the threshold after a refill (stragglers, rollbacks, zero-delay sends) go
+// into the heap either way, and pop takes the smaller of the heap's top and the run's front.
+//
+// The width only grows: when scanning the far list has cost more than 8 entries per event
+// popped, over enough pops to tell, it doubles. A width past the spread of the pending times
+// leaves the heap alone, as it was before the far list existed.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
-#include <new>
+#include <cstdint>
+#include <limits>
 #include <vector>
 
-#include "uavwarp/event.hpp"
+#include "event_heap.hpp"
 
 namespace uavwarp::detail {
 
 class PendingSet {
  public:
-  struct Entry {
-    Time time;
-    Event* ev;
-  };
-  struct Top {
-    const EventKey& key;
-    Event* ev;
-  };
+  using Top = EventHeap::Top;
 
-  PendingSet() : heap_(kPad) {}
+  // width: the first threshold step; the model's lookahead is the natural one. 0 = estimate it at
+  // the first refill.
+  explicit PendingSet(Time width = 0.0) : width_(width > 0 && std::isfinite(width) ? width : 0) {}
 
-  bool empty() const noexcept { return heap_.size() == kPad; }
-  std::size_t size() const noexcept { return heap_.size() - kPad; }
-  Time top_time() const noexcept { return heap_[kPad].time; }
-  Event* top_event() const noexcept { return heap_[kPad].ev; }
-  Top top() const noexcept { return {heap_[kPad].ev->key_, heap_[kPad].ev}; }
-  void reserve(std::size_t n) { heap_.reserve(n + kPad); }
+  // Invariant: every time in the near tier (run and heap) is below threshold_, every time in far_
+  // is at or above it. The near tier is refilled lazily, when it is empty and the top is asked
+  // for: not when its last event leaves, since the next events may be about to arrive.
+  bool empty() const noexcept { return near_empty() && far_.empty(); }
+  std::size_t size() const noexcept { return run_.size() - head_ + heap_.size() + far_.size(); }
+  Time top_time() noexcept {
+    settle();
+    return near_top_time();
+  }
+  Event* top_event() noexcept {
+    settle();
+    return from_run() ? run_[head_].ev : heap_.top_event();
+  }
+  Top top() noexcept {
+    settle();
+    return from_run() ? Top{run_[head_].key, run_[head_].ev} : heap_.top();
+  }
+  // The earliest pending time (infinity if none), without refilling.
+  Time min_time() const noexcept {
+    if (!near_empty()) return near_top_time();
+    return far_.empty() ? kInf : far_min_;
+  }
+  void reserve(std::size_t n) {
+    run_.reserve(n);
+    heap_.reserve(n);
+    far_.reserve(n);
+    moving_.reserve(n);
+  }
 
   void push(Event* e) {
-    heap_.push_back({e->key_.time, e});
-    sift_up(size() - 1, heap_.back());
+    const Time t = e->key_.time;
+    if (t < threshold_) {
+      heap_.push(e);
+    } else if (empty()) {  // (a threshold that no pending event needs any more)
+      heap_.push(e);
+      threshold_ = width_ > 0 ? t + width_ : std::nextafter(t, kInf);
+    } else {
+      far_.push_back({t, e});
+      far_min_ = std::min(far_min_, t);
+    }
   }
 
-  // Floyd's bottom-up pop: the hole left by the minimum descends to a leaf along the smaller
-  // children (three comparisons a level, none against the moved element), then the last element
-  // rises from there, usually not at all, since it came from the bottom.
   Event* pop() noexcept {
-    Event* out = at(0).ev;
-    const Entry last = heap_.back();
-    heap_.pop_back();
-    const std::size_t n = size();
-    if (n == 0) return out;
-    std::size_t i = 0;
-    for (;;) {
-      const std::size_t c0 = i * kArity + 1;
-      if (c0 + kArity <= n) {
-        const std::size_t a = before(at(c0 + 1), at(c0)) ? c0 + 1 : c0;
-        const std::size_t b = before(at(c0 + 3), at(c0 + 2)) ? c0 + 3 : c0 + 2;
-        const std::size_t best = before(at(b), at(a)) ? b : a;
-        at(i) = at(best);
-        i = best;
+    settle();
+    return pop_near();
+  }
+
+  // Lock-step: moves every event below `bound` (the window's end) into the near tier. Then, with
+  // no pushes below the bound in between, pop_near() while near_top_time() < bound runs the
+  // window in order.
+  void take_below(Time bound) noexcept {
+    if (far_.empty() || !(far_min_ < bound)) return;
+    if (near_empty()) {
+      refill(bound);
+      return;
+    }
+    threshold_ = bound;
+    std::size_t w = 0;
+    far_min_ = kInf;
+    for (const Entry& x : far_) {
+      if (x.time < bound) {
+        heap_.push(x.ev);
       } else {
-        if (c0 < n) {
-          std::size_t best = c0;
-          for (std::size_t c = c0 + 1; c < n; ++c)
-            if (before(at(c), at(best))) best = c;
-          at(i) = at(best);
-          i = best;
-        }
-        break;
+        far_[w++] = x;
+        far_min_ = std::min(far_min_, x.time);
       }
     }
-    sift_up(i, last);
-    // The next event is known now, and will be needed after this one has run: ask for its header
-    // line while this one runs (events wait long enough in the set to fall out of cache).
-    __builtin_prefetch(at(0).ev);
-    return out;
+    far_.resize(w);
+  }
+  bool near_empty() const noexcept { return head_ == run_.size() && heap_.empty(); }
+  Time near_top_time() const noexcept {
+    return from_run() ? run_[head_].key.time : heap_.top_time();
+  }
+  Event* pop_near() noexcept {
+    ++popped_;
+    if (from_run()) {
+      Event* out = run_[head_++].ev;
+      if (head_ < run_.size()) __builtin_prefetch(run_[head_].ev);
+      return out;
+    }
+    return heap_.pop();
   }
 
-  // Removes every entry for which pred(event) holds (used when an LP leaves a worker or when
-  // cancelled events are purged in bulk); O(n).
+  // Removes every event for which pred(event) holds (an LP leaving a worker, cancelled events
+  // purged in bulk); O(n).
   template <class Pred>
   void remove_if(Pred pred) {
-    std::size_t w = kPad;
-    for (std::size_t r = kPad; r < heap_.size(); ++r)
-      if (!pred(heap_[r].ev)) heap_[w++] = heap_[r];
-    heap_.resize(w);
-    for (std::size_t i = size() / kArity + 1; i-- > 0;)
-      if (i < size()) sift_down_from(i);
+    heap_.remove_if(pred);
+    std::size_t w = head_;
+    for (std::size_t r = head_; r < run_.size(); ++r)
+      if (!pred(run_[r].ev)) run_[w++] = run_[r];
+    run_.resize(w);
+    w = 0;
+    far_min_ = kInf;
+    for (const Entry& x : far_)
+      if (!pred(x.ev)) {
+        far_[w++] = x;
+        far_min_ = std::min(far_min_, x.time);
+      }
+    far_.resize(w);
   }
 
-  void clear() noexcept { heap_.resize(kPad); }
+  void clear() noexcept {
+    run_.clear();
+    head_ = 0;
+    heap_.clear();
+    far_.clear();
+    far_min_ = kInf;
+    threshold_ = -kInf;
+  }
+
+  // For tests and benchmarks.
+  Time width() const noexcept { return width_; }
+  std::uint64_t refills() const noexcept { return refills_; }
+  std::uint64_t sorted_refills() const noexcept { return sorted_refills_; }
 
  private:
-  static constexpr std::size_t kArity = 4;
-  // Logical entry i sits at heap_[i + kPad]: children 4i+1..4i+4 then start at a multiple of 4.
-  static constexpr std::size_t kPad = kArity - 1;
-
-  template <class T>
-  struct LineAligned {
-    using value_type = T;
-    LineAligned() = default;
-    template <class U>
-    LineAligned(const LineAligned<U>&) noexcept {}
-    T* allocate(std::size_t n) {
-      return static_cast<T*>(::operator new (n * sizeof(T), std::align_val_t{64}));
-    }
-    void deallocate(T* p, std::size_t) noexcept { ::operator delete (p, std::align_val_t{64}); }
-    friend bool operator==(const LineAligned&, const LineAligned&) noexcept { return true; }
+  using Entry = EventHeap::Entry;
+  struct Keyed {
+    EventKey key;
+    Event* ev;
   };
+  static constexpr Time kInf = std::numeric_limits<Time>::infinity();
+  static constexpr std::uint64_t kJudgeAfter = 4096;  // pops between judgements of the width
 
-  static bool before(const Entry& a, const Entry& b) noexcept {
-    if (a.time != b.time) return a.time < b.time;
-    const EventKey& x = a.ev->key_;
-    const EventKey& y = b.ev->key_;
-    if (x.gen != y.gen) return x.gen < y.gen;
-    if (x.src != y.src) return x.src < y.src;
-    return x.seq < y.seq;
+  bool from_run() const noexcept {
+    if (head_ == run_.size()) return false;
+    return heap_.empty() || run_[head_].key < heap_.top().key;
   }
 
-  Entry& at(std::size_t i) noexcept { return heap_[i + kPad]; }
-
-  void sift_up(std::size_t i, const Entry x) noexcept {
-    while (i > 0) {
-      const std::size_t p = (i - 1) / kArity;
-      if (!before(x, at(p))) break;
-      at(i) = at(p);
-      i = p;
+  void settle() noexcept {
+    if (near_empty() && !far_.empty()) [[unlikely]] {
+      if (width_ == 0) width_ = first_width();
+      refill(far_min_ + width_);
     }
-    at(i) = x;
   }
 
-  void sift_down_from(std::size_t i) noexcept {
-    const Entry x = at(i);
-    const std::size_t n = size();
-    for (;;) {
-      const std::size_t c0 = i * kArity + 1;
-      if (c0 >= n) break;
-      std::size_t best = c0;
-      const std::size_t cend = c0 + kArity < n ? c0 + kArity : n;
-      for (std::size_t c = c0 + 1; c < cend; ++c)
-        if (before(at(c), at(best))) best = c;
-      if (!before(at(best), x)) break;
-      at(i) = at(best);
-      i = best;
+  // The near tier is empty: move every far event below `bound` into it (and those at the far
+  // minimum, which may be infinite).
+  void refill(Time bound) noexcept {
+    ++refills_;
+    const std::size_t scanned = far_.size();
+    const Time lo = far_min_;
+    threshold_ = bound;
+    far_min_ = kInf;
+    moving_.clear();
+    std::size_t w = 0, ties = 0;
+    Time last = -kInf;
+    for (const Entry& x : far_) {
+      if (x.time < bound || x.time == lo) {
+        ties += x.time == last;
+        last = x.time;
+        moving_.push_back(x);
+      } else {
+        far_[w++] = x;
+        far_min_ = std::min(far_min_, x.time);
+      }
     }
-    at(i) = x;
+    far_.resize(w);
+    run_.clear();
+    head_ = 0;
+    // Far events arrive in no particular order, so equal neighbours mean few distinct times.
+    if (ties * 4 > moving_.size()) {
+      ++sorted_refills_;
+      for (const Entry& x : moving_) run_.push_back({x.ev->key_, x.ev});
+      std::sort(run_.begin(), run_.end(),
+                [](const Keyed& a, const Keyed& b) { return a.key < b.key; });
+      __builtin_prefetch(run_[0].ev);
+    } else {
+      for (const Entry& x : moving_) heap_.append_unordered(x);
+      heap_.make_heap();
+    }
+    // A start-up with a few far-off events and little traffic is no reason to widen: lock-step's
+    // first windows on the paper scenario widened it 32 times over when each refill was judged
+    // alone.
+    scanned_ += scanned;
+    if (popped_ >= kJudgeAfter) {
+      if (width_ > 0 && scanned_ > 8 * popped_) width_ *= 2;
+      scanned_ = popped_ = 0;
+    }
   }
 
-  std::vector<Entry, LineAligned<Entry>> heap_;
+  // With no lookahead to go by: 1/16 of the spread of the far list's times (rarely right at once;
+  // the doubling does the rest).
+  Time first_width() const noexcept {
+    Time hi = far_min_;
+    for (const Entry& x : far_) hi = std::max(hi, x.time);
+    const Time w = (hi - far_min_) / 16;
+    return w > 0 && std::isfinite(w) ? w : 1.0;
+  }
+
+  std::vector<Keyed> run_;  // sorted; run_[head_..] still pending
+  std::size_t head_ = 0;
+  EventHeap heap_;
+  std::vector<Entry> far_;
+  std::vector<Entry> moving_;  // the refill's scratch, kept for its capacity
+  Time far_min_ = kInf;
+  Time threshold_ = -kInf;
+  Time width_;
+  std::uint64_t refills_ = 0, sorted_refills_ = 0;
+  std::uint64_t scanned_ = 0, popped_ = 0;  // since the width was last judged
 };
 
 }  // namespace uavwarp::detail

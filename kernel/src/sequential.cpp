@@ -12,7 +12,8 @@ namespace {
 
 class SequentialEngine final : public Engine {
  public:
-  SequentialEngine(Setup& s, CommitSink& sink) : setup_(s), sink_(sink) {}
+  SequentialEngine(Setup& s, CommitSink& sink)
+      : setup_(s), sink_(sink), pending_(s.model.lookahead()) {}
 
   Event* allocate(std::size_t payload) override { return pool_.allocate(payload); }
   void send(Event* e, Time) override { pending_.push(e); }
