@@ -381,7 +381,6 @@ TEST(PendingSet, TakeBelowRunsEachWindowInKeyOrder) {
         }
         pool.release(e);
       }
-      if (!ref.empty() && outbox.empty()) ASSERT_FALSE(set.empty());
       for (Event* e : outbox) set.push(e);
       outbox.clear();
       ASSERT_EQ(set.size(), ref.size());
