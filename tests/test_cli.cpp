@@ -288,4 +288,31 @@ TEST_F(CliTest, StatsJsonHasStatusIdleTimesAndTheTwinsTime) {
   EXPECT_EQ(json_value(uav, "idle_seconds"), "[]") << "sequential: no workers to wait";
 }
 
+// kernel.window "auto" is the model's choice: one time slice for the UAV model (every event safe
+// but those before the first GVT round), unbounded for PHOLD; a number in the config or --set wins.
+TEST_F(CliTest, TheAutomaticWindowIsTheModelsAndAnExplicitOneWins) {
+  EXPECT_EQ(json_value(tiny_stats({"--mode", "optimistic", "--threads", "2"}), "window"), "0");
+  EXPECT_EQ(json_value(tiny_stats({"--mode", "optimistic", "--threads", "2", "--set",
+                                   "kernel.window=0.5"}),
+                       "window"),
+            "0.5");
+  const std::string small = std::string(UAVWARP_SOURCE_DIR) + "/configs/small.toml";
+  for (const char* slice : {"1.0", "0.5"}) {
+    SCOPED_TRACE(slice);
+    const Result r = run({"run", small, "--quiet", "--mode", "optimistic", "--threads", "2",
+                          "--stats-json", p("w.json"), "--set", "run.end_time=300", "--set",
+                          std::string("uav.time_slice=") + slice, "--set", "metrics.mnt=100"});
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string uav = read_file(path("w.json"));
+    EXPECT_EQ(std::stod(json_value(uav, "window")), std::stod(slice)) << uav;
+    const double safe = std::stod(json_value(uav, "events_safe"));
+    const double committed = std::stod(json_value(uav, "events_committed"));
+    EXPECT_GT(safe, 0.5 * committed) << uav;
+    EXPECT_EQ(json_value(uav, "rollbacks"), "0") << uav;
+  }
+  const Result v = run({"validate", small});
+  ASSERT_EQ(v.code, 0) << v.err;
+  EXPECT_NE(v.out.find("window = \"auto\"  # default"), std::string::npos) << v.out;
+}
+
 }  // namespace

@@ -310,7 +310,7 @@ TEST(ConfigTest, RunOptionsDefaults) {
   EXPECT_EQ(o.lps, 0u);
   EXPECT_EQ(o.partition, uavwarp::Partitioning::block);
   EXPECT_EQ(o.checkpoint_interval, 1u);
-  EXPECT_EQ(o.window, 0.0);
+  EXPECT_EQ(o.window, uavwarp::RunOptions::kAutoWindow);
   EXPECT_EQ(o.memory_mb, 0.0);
   EXPECT_EQ(o.gvt_interval, 1024u);
   EXPECT_TRUE(o.balance);
@@ -318,7 +318,7 @@ TEST(ConfigTest, RunOptionsDefaults) {
   for (const char* line :
        {"end_time = 100.0  # default", "seed = 1  # default", "mode = \"sequential\"  # default",
         "threads = 1  # default", "lps = 0  # default", "partition = \"block\"  # default",
-        "checkpoint_interval = 1  # default", "window = 0.0  # default",
+        "checkpoint_interval = 1  # default", "window = \"auto\"  # default",
         "memory_mb = 0.0  # default", "gvt_interval = 1024  # default",
         "balance = true  # default"})
     EXPECT_NE(l.find(line), std::string::npos) << line << "\n" << l;
@@ -383,6 +383,11 @@ TEST(ConfigTest, RunOptionsRejectsBadValues) {
   EXPECT_NE(msg("[kernel]\npartition = \"random\"\n").find("\"round-robin\""), std::string::npos);
   EXPECT_NE(msg("[kernel]\ncheckpoint_interval = -1\n").find("[0, 1048576]"), std::string::npos);
   EXPECT_NE(msg("[kernel]\nwindow = -0.5\n").find("'kernel.window'"), std::string::npos);
+  // The window is a number or "auto", nothing else.
+  const std::string bad_word = msg("[kernel]\nwindow = \"fast\"\n");
+  EXPECT_NE(bad_word.find("'kernel.window'"), std::string::npos) << bad_word;
+  EXPECT_NE(bad_word.find("\"auto\" or a number"), std::string::npos) << bad_word;
+  EXPECT_NE(bad_word.find(":2:"), std::string::npos) << bad_word;
   EXPECT_NE(msg("[kernel]\nmemory_mb = -1\n").find("'kernel.memory_mb'"), std::string::npos);
   EXPECT_NE(msg("[kernel]\ngvt_interval = 0\n").find("[1, 1073741824]"), std::string::npos);
 }

@@ -131,7 +131,9 @@ TEST(RollbackCauses, StatsJsonEscapesTheNamesItWrites) {
 // The UAV model's many message types: every rollback is still attributed, under the model's own
 // names (never the kernel's "type N" fallback).
 TEST(RollbackCauses, UavTypesAreTheModelsNames) {
-  uavwarp::Config c = uavtest::small_config({"run.end_time=300.0", "metrics.mnt=1.0"});
+  // Two slices of optimism: the automatic window (one slice) would leave nothing to roll back.
+  uavwarp::Config c =
+      uavtest::small_config({"run.end_time=300.0", "metrics.mnt=1.0", "kernel.window=2.0"});
   RunOptions o = uavwarp::read_run_options(c);
   o.mode = Mode::optimistic;
   o.threads = 2;

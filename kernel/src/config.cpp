@@ -364,6 +364,22 @@ double Config::get_double(std::string_view key, double def, double lo, double hi
   return x;
 }
 
+std::optional<double> Config::get_double_or_word(std::string_view key, std::string_view word,
+                                                 double lo, double hi) {
+  const Impl::Entry* e = impl_->find(key);
+  if (!e || (e->value.is_string() && e->value.as_string().str == word)) {
+    impl_->record(key, toml::value(std::string(word)), e == nullptr);
+    return std::nullopt;
+  }
+  if (!e->value.is_integer() && !e->value.is_floating())
+    Impl::fail(*e, key,
+               "expected \"" + std::string(word) + "\" or " + expectation("a number", lo, hi) +
+                   ", got " + describe(e->value));
+  const double x = impl_->to_double(key, e->value, e->where, lo, hi);
+  impl_->record(key, toml::value(x), false);
+  return x;
+}
+
 bool Config::get_bool(std::string_view key, bool def) {
   const Impl::Entry* e = impl_->find(key);
   if (e && !e->value.is_boolean())
@@ -518,7 +534,9 @@ RunOptions read_run_options(Config& c) {
                           {Partitioning::block, Partitioning::round_robin, Partitioning::model});
   o.checkpoint_interval = static_cast<unsigned>(
       c.get_int("kernel.checkpoint_interval", o.checkpoint_interval, 0, 1 << 20));
-  o.window = c.get_double("kernel.window", o.window, 0.0, kInf);
+  // "auto" (the default): the model's Model::optimism_window().
+  const std::optional<double> window = c.get_double_or_word("kernel.window", "auto", 0.0, kInf);
+  o.window = window ? *window : RunOptions::kAutoWindow;
   o.adaptive_window = c.get_bool("kernel.adaptive_window", o.adaptive_window);
   o.memory_mb = c.get_double("kernel.memory_mb", o.memory_mb, 0.0, kInf);
   o.gvt_interval =

@@ -70,6 +70,7 @@ namespace detail {
 
 Setup prepare(Model& model, const RunOptions& options) {
   Setup s{model, options, model.actors(), 1, 1, {}, false};
+  if (s.options.window < 0) s.options.window = std::max(0.0, model.optimism_window());
   const auto n = s.actors.size();
   if (n == 0) throw RunError("model '" + std::string(model.name()) + "' has no actors");
   for (std::size_t i = 0; i < n; ++i) {
@@ -199,6 +200,7 @@ void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::ti
   s.actors = setup.actors.size();
   s.seed = setup.options.seed;
   s.end_time = setup.options.end_time;
+  s.window = setup.options.mode == Mode::optimistic ? setup.options.window : 0.0;
   // Coasting forward re-executes events: work done, like any processed event.
   const std::uint64_t work = s.events_processed + s.events_coasted;
   s.efficiency = work ? static_cast<double>(s.events_committed) / static_cast<double>(work) : 1.0;
@@ -250,6 +252,7 @@ std::string stats_json(const RunStats& s) {
   num("primary_rollbacks", s.primary_rollbacks);
   num("secondary_rollbacks", s.secondary_rollbacks);
   num("anti_messages", s.anti_messages);
+  num("window", s.window);
   num("gvt_rounds", s.gvt_rounds);
   num("lp_migrations", s.lp_migrations);
   num("throttle_rounds", s.throttle_rounds);

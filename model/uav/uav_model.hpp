@@ -32,6 +32,9 @@ class UavModel final : public Model {
   std::string_view name() const override { return "uav"; }
   std::span<ActorBase* const> actors() override { return ptrs_; }
   Time lookahead() const override { return sc_.dt(); }
+  // Time-stepped: one slice past GVT keeps every event below the safe horizon (bench/README.md,
+  // "The window": 10-20% faster than two slices on 2 cores, and no rollbacks).
+  Time optimism_window() const override { return sc_.dt(); }
   std::string message_name(MsgType type) const override;
   std::vector<LpId> partition(LpId lps) const override;
   void open_outputs(const std::string& out_dir) override;

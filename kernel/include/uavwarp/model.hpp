@@ -38,6 +38,11 @@ class Model {
   // The smallest delay any send uses: lock-step mode advances in windows of this size.
   virtual Time lookahead() const = 0;
   virtual std::string message_name(MsgType type) const { return "type " + std::to_string(type); }
+  // How far past GVT the optimistic executor runs when the options leave the window automatic;
+  // 0 = unbounded. A time-stepped model, whose every slice depends on the one before, is best
+  // held to one slice (its lookahead): every event then lies below GVT + lookahead, the safe
+  // horizon, and runs without saving state; past it, each slice rolls back a little.
+  virtual Time optimism_window() const { return 0.0; }
 
   // An optional partitioner of the model's own (e.g. spatial): actor -> LP in [0, lps).
   // Empty means "use the kernel's".

@@ -26,7 +26,10 @@ struct RunOptions {
   Partitioning partition = Partitioning::block;
   // Optimistic knobs.
   unsigned checkpoint_interval = 1;  // χ: save state every χ events per LP; 0 = adaptive
-  double window = 0.0;               // execute only events below GVT + window; 0 = unbounded
+  // Execute only events below GVT + window; 0 = unbounded; kAutoWindow = the model's
+  // Model::optimism_window() (the default: config "auto").
+  static constexpr double kAutoWindow = -1.0;
+  double window = kAutoWindow;
   // Keep each worker within an adaptive distance of the slowest one (AIMD on the rolled-back
   // share), so a worker that is descheduled or slower does not make the others run far ahead.
   bool adaptive_window = true;
@@ -76,6 +79,7 @@ struct RunStats {
   std::uint64_t primary_rollbacks = 0;
   std::uint64_t secondary_rollbacks = 0;
   std::uint64_t anti_messages = 0;
+  double window = 0;  // the optimism window the run used (0 = unbounded; 0 unless optimistic)
   std::uint64_t gvt_rounds = 0;
   std::uint64_t throttle_rounds = 0;
   std::uint64_t lp_migrations = 0;  // optimistic mode: LPs moved between workers (balance)
