@@ -288,6 +288,34 @@ TEST_F(CliTest, StatsJsonHasStatusIdleTimesAndTheTwinsTime) {
   EXPECT_EQ(json_value(uav, "idle_seconds"), "[]") << "sequential: no workers to wait";
 }
 
+// The target-free twin runs beside a sequential main run when a core is free, and before a
+// parallel one in that run's own mode and threads: the same MNT, hence the same metrics.json, in
+// every mode (and its time is reported either way).
+TEST_F(CliTest, TheTwinGivesTheSameMntWhereverItRuns) {
+  const std::string small = std::string(UAVWARP_SOURCE_DIR) + "/configs/small.toml";
+  std::string first;
+  for (const std::vector<std::string>& mode :
+       {std::vector<std::string>{"--mode", "sequential"},
+        std::vector<std::string>{"--mode", "lockstep", "--threads", "2"},
+        std::vector<std::string>{"--mode", "optimistic", "--threads", "2"}}) {
+    SCOPED_TRACE(mode[1]);
+    const std::string out = p("twin_" + mode[1]);
+    std::vector<std::string> args = {"run", small,   "--quiet",         "--out",
+                                     out,   "--set", "run.end_time=400"};
+    args.insert(args.end(), mode.begin(), mode.end());
+    const Result r = run(args);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string metrics = read_file(fs::path(out) / "metrics.json");
+    EXPECT_NE(metrics.find("\"mnt_source\": \"target-free twin\""), std::string::npos) << metrics;
+    EXPECT_GT(std::stod(json_value(read_file(fs::path(out) / "stats.json"), "twin_wall_seconds")),
+              0.0);
+    if (first.empty())
+      first = metrics;
+    else
+      EXPECT_EQ(metrics, first);
+  }
+}
+
 // kernel.window "auto" is the model's choice: one time slice for the UAV model (every event safe
 // but those before the first GVT round), unbounded for PHOLD; a number in the config or --set wins.
 TEST_F(CliTest, TheAutomaticWindowIsTheModelsAndAnExplicitOneWins) {

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstring>
@@ -1240,4 +1242,39 @@ TEST(CommitMerger, RandomBatchesAndBoundsDeliverEachRecordOnceInKeyOrder) {
 
 }  // namespace commit
 }  // namespace
+}  // namespace uwtest
+
+namespace uwtest {
+
+// RunOptions::stop: set from another thread, every executor ends the run early with RunError;
+// unset, the same run completes.
+TEST(RunStop, EveryModeStopsWhenAskedAndOnlyThen) {
+  phold::Params p;
+  p.actors = 256;
+  p.lookahead = 0.1;
+  for (Mode m : {Mode::sequential, Mode::lockstep, Mode::optimistic}) {
+    SCOPED_TRACE(std::string(uavwarp::to_string(m)));
+    std::atomic<bool> stop{false};
+    RunOptions o = options(m, m == Mode::sequential ? 1 : 2, 8, 1e9, 3);
+    o.stop = &stop;
+    std::thread stopper([&] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      stop.store(true);
+    });
+    std::string what;
+    try {
+      run_phold(p, o);
+    } catch (const uavwarp::RunError& e) {
+      what = e.what();
+    }
+    stopper.join();
+    EXPECT_NE(what.find("stopped"), std::string::npos) << what;
+    // Not set: runs to its end time.
+    std::atomic<bool> never{false};
+    o.stop = &never;
+    o.end_time = 5.0;
+    EXPECT_GT(run_phold(p, o).events_committed, 256u);
+  }
+}
+
 }  // namespace uwtest

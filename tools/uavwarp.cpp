@@ -227,8 +227,9 @@ int run(const Args& a) {
   c.options.message_log_path = a.message_log;
 
   // Auxiliary runs (the UAV model's target-free twin) before any output exists, so that their
-  // failure leaves nothing behind.
-  c.model->prepare(c.options);
+  // failure leaves nothing behind; or, with a core free, beside the run (a failure then ends the
+  // run as a model error does).
+  c.model->prepare(c.options, uavwarp::Model::Auxiliary::beside);
 
   std::vector<std::unique_ptr<PendingResultFile>> stats_files;
   try {

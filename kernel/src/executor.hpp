@@ -35,6 +35,12 @@ struct Setup {
 
 Setup prepare(Model& model, const RunOptions& options);
 
+// RunOptions::stop, set.
+inline bool stop_requested(const RunOptions& o) noexcept {
+  return o.stop != nullptr && o.stop->load(std::memory_order_relaxed);
+}
+inline constexpr const char* kStoppedMessage = "the run was stopped before its end time";
+
 // Per-actor digests of the committed event sequence. Each actor's entry is written only by the
 // thread that owns the actor, in the actor's committed order.
 class Fingerprint {

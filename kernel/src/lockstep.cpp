@@ -178,6 +178,10 @@ void Worker::run() {
         for (auto& w : sh_.workers) w->records_.clear();
         if (sh_.sink.failed()) sh_.failed.store(true, std::memory_order_relaxed);
       }
+      if (!sh_.failed.load(std::memory_order_relaxed) && stop_requested(sh_.setup.options)) {
+        sh_.failure = kStoppedMessage;
+        sh_.failed.store(true, std::memory_order_relaxed);
+      }
       ++sh_.windows;
       if (progress.due()) {
         std::uint64_t c = 0;

@@ -1559,6 +1559,7 @@ class CommitThread {
                               : *std::min_element(latest_round_.begin(), latest_round_.end()));
     // An output failed: stop every worker now, within this GVT round.
     if (sink_.failed() && !sh_.failed()) sh_.fail("an output failed");
+    if (!sh_.failed() && stop_requested(sh_.setup.options)) sh_.fail(kStoppedMessage);
   }
 
   Shared& sh_;

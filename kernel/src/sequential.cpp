@@ -61,7 +61,10 @@ class SequentialEngine final : public Engine {
       ++per_lp[setup_.lp_of[e->dst_]].committed;
       const Time t = e->key_.time;
       pool_.release(e);
-      if ((++n & 0xFFFF) == 0 && progress.due()) progress.maybe_print(t, n, n);
+      if ((++n & 0x3FF) == 0) {
+        if (stop_requested(setup_.options)) error_ = kStoppedMessage;
+        if ((n & 0xFFFF) == 0 && progress.due()) progress.maybe_print(t, n, n);
+      }
     }
     progress.finish();
     if (error_) throw RunError(*error_);

@@ -1,8 +1,10 @@
 #include "uav/uav_model.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <string>
+#include <thread>
 
 #include "uav/abs.hpp"
 #include "uav/broker.hpp"
@@ -56,8 +58,6 @@ UavModel::UavModel(const Params& p, const RunOptions& options, std::string listi
   }
 }
 
-UavModel::~UavModel() = default;
-
 std::string UavModel::message_name(MsgType type) const {
   const std::string_view n = message_kind_name(type);
   return n.empty() ? Model::message_name(type) : std::string(n);
@@ -79,9 +79,6 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   twin.output.trajectory = false;
   twin.mnt = 0;
   RunOptions o = options;
-  o.mode = Mode::sequential;
-  o.threads = 1;
-  o.lps = 1;
   o.progress = false;
   o.profile_path.clear();
   o.message_log_path.clear();
@@ -90,13 +87,41 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   return model.metrics().nt_mean;
 }
 
-void UavModel::prepare(const RunOptions& options) {
+// The twin's result does not depend on how it runs (the kernel's determinism), only its time does.
+// Asked to, and with a core to spare, it runs sequentially beside the main run; otherwise it runs
+// now, in the main run's own mode and threads (on 2 cores, large.toml to 400 s: 2.5 s
+// sequentially, as long as the main run itself at T=2).
+void UavModel::prepare(const RunOptions& options, Auxiliary how) {
   if (mnt_known_ || sc_.layout.targets == 0) return;
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const unsigned busy = options.mode == Mode::sequential ? 1u
+                        : options.threads == 0           ? cores
+                                                         : options.threads;
+  if (how == Auxiliary::beside && cores > busy) {
+    RunOptions o = options;
+    o.mode = Mode::sequential;
+    o.threads = 1;
+    o.lps = 1;
+    o.stop = &twin_stop_;
+    twin_ = std::async(std::launch::async, [this, p = sc_.p, o] {
+      const auto t0 = std::chrono::steady_clock::now();
+      const double mnt = measure_mnt(p, o);
+      twin_wall_seconds_ =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return mnt;
+    });
+    return;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   metrics_.mnt = measure_mnt(sc_.p, options);
   twin_wall_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   metrics_.mnt_measured = true;
   mnt_known_ = true;
+}
+
+UavModel::~UavModel() {
+  // A run that ended early (an error) does not wait for the twin to reach its end time.
+  twin_stop_.store(true, std::memory_order_relaxed);
 }
 
 void UavModel::on_commit(const OutputRecord& record) {
@@ -120,9 +145,21 @@ void UavModel::compute_metrics() {
     m.services += u.served;
   }
   m.nt_mean = l.uavs ? nt_sum / l.uavs : 0.0;
+  if (twin_.valid()) {  // the twin running beside the main run (prepare): its error is the run's
+    m.mnt = twin_.get();
+    m.mnt_measured = true;
+    mnt_known_ = true;
+  }
   if (!mnt_known_) {
     // The target-free twin: measured here when no one called prepare() (or this is the twin).
-    m.mnt = l.targets == 0 ? m.nt_mean : measure_mnt(sc_.p, options_);
+    if (l.targets == 0) {
+      m.mnt = m.nt_mean;
+    } else {
+      RunOptions o = options_;
+      o.mode = Mode::sequential;
+      o.threads = o.lps = 1;
+      m.mnt = measure_mnt(sc_.p, o);
+    }
     m.mnt_measured = true;
     mnt_known_ = true;
   }

@@ -4,6 +4,8 @@
 // One instance runs once.
 #pragma once
 
+#include <atomic>
+#include <future>
 #include <memory>
 #include <string>
 #include <vector>
@@ -38,7 +40,7 @@ class UavModel final : public Model {
   std::string message_name(MsgType type) const override;
   std::vector<LpId> partition(LpId lps) const override;
   void open_outputs(const std::string& out_dir) override;
-  void prepare(const RunOptions& options) override;
+  void prepare(const RunOptions& options, Auxiliary how = Auxiliary::before) override;
   double auxiliary_wall_seconds() const override { return twin_wall_seconds_; }
   void after_run(const RunStats& stats) override;
   void on_commit(const OutputRecord& record) override;
@@ -48,7 +50,8 @@ class UavModel final : public Model {
   const Metrics& metrics() const { return metrics_; }
   const Collector& collector() const { return *collector_; }
 
-  // The mean navigation time of the scenario's target-free twin (a sequential run).
+  // The mean navigation time of the scenario's target-free twin, run with `options` (without
+  // their outputs).
   static double measure_mnt(const Params& p, const RunOptions& options);
 
  private:
@@ -66,7 +69,11 @@ class UavModel final : public Model {
   std::unique_ptr<Collector> collector_;
   Metrics metrics_;
   bool mnt_known_ = false;
-  double twin_wall_seconds_ = 0;
+  double twin_wall_seconds_ = 0;  // written by the twin's thread before twin_ is ready
+  // Declared last: destroyed first, so the twin's thread (which reads twin_stop_ and writes
+  // twin_wall_seconds_) has ended before anything it uses goes.
+  std::atomic<bool> twin_stop_{false};
+  std::future<double> twin_;
 };
 
 }  // namespace uavwarp::uav

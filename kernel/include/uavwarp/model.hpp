@@ -58,8 +58,16 @@ class Model {
   virtual void open_outputs(const std::string& out_dir) { (void)out_dir; }
 
   // Called once before the run, before open_outputs(). A model may run auxiliary simulations here
-  // (the UAV model runs its target-free twin to measure the mean navigation time).
-  virtual void prepare(const RunOptions& options) { (void)options; }
+  // (the UAV model runs its target-free twin to measure the mean navigation time). How they may
+  // run: `Auxiliary::before` finishes them here (a caller that reads their result at once, or
+  // times the main run alone); `Auxiliary::beside` lets them go on beside the main run when a core
+  // is free, finished by finish() (the CLI's run: less wall time in all, but the main run shares
+  // the machine).
+  enum class Auxiliary { before, beside };
+  virtual void prepare(const RunOptions& options, Auxiliary how = Auxiliary::before) {
+    (void)options;
+    (void)how;
+  }
   // Wall time those auxiliary simulations took (reported as twin_wall_seconds; 0: none ran).
   virtual double auxiliary_wall_seconds() const { return 0.0; }
   // Called once after a successful run with the kernel's statistics (e.g. to write a summary).

@@ -1,6 +1,7 @@
 // Running a model: options, statistics, the one entry point.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -43,6 +44,10 @@ struct RunOptions {
   bool safe_horizon = true;
   // Tests: move one LP every migrate_every GVT rounds, whatever the load; 0 = never.
   unsigned migrate_every = 0;
+  // Set from another thread to end the run early: run() then throws RunError ("stopped"). Checked
+  // where the executors check their outputs (sequential: every 1024 events; lock-step: each
+  // window; optimistic: each pass of the commit thread). Null: never.
+  const std::atomic<bool>* stop = nullptr;
   // Reporting.
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none
