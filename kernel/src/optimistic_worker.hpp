@@ -382,10 +382,21 @@ class Worker final : public Engine {
     if (adaptive_ && (++hint_count_ & (kHintEvery - 1)) == 0) refresh_hints();
     Event* e = next_event();
     if (e == nullptr) return false;
+    // The first event past GVT: say so at once, not up to kHintEvery events later, since a worker
+    // waiting for GVT starts its round on this hint (round_could_advance).
+    if (adaptive_ && published_hint_ <= gvt_ && e->key_.time > gvt_) [[unlikely]]
+      publish_hint(e->key_.time);
     process(e);
-    if (++since_round_ >= gvt_interval_) maybe_start_round();
+    if (++since_round_ >= gvt_interval_ && round_could_advance()) maybe_start_round();
     return true;
   }
+
+  // A round moves GVT past gvt_ only once every worker is past it. The hints say where each one is
+  // (at most kHintEvery events late); without them (no adaptive window) any round might. In a
+  // time-stepped model the workers spend most of a slice at its time, and 78% of the rounds of
+  // large.toml to 400 s at 2 threads found GVT where it was, each costing the busy worker a cut
+  // and a fossil collection.
+  bool round_could_advance() const { return !adaptive_ || slowest_ > gvt_; }
 
   // Takes what other workers sent without handling it (tests reorder deliveries with this).
   std::vector<Event*> take_inbox() {
@@ -659,12 +670,14 @@ class Worker final : public Engine {
   // reference load at 2 threads ran 1% faster at 256 on a quiet machine and 6-9% in slow phases,
   // and 128 and 1024 were no faster than 256.
   static constexpr unsigned kHintEvery = 256;
-  void refresh_hints() {
-    const double mine = heap_.empty() ? kInf : heap_.top_time();
+  void publish_hint(double mine) {
     if (mine != published_hint_) {  // a waiting worker calls this in a loop: dirty the line once
       published_hint_ = mine;
       slot_.lvt_hint.store(mine, std::memory_order_relaxed);
     }
+  }
+  void refresh_hints() {
+    publish_hint(heap_.empty() ? kInf : heap_.top_time());
     double m = kInf;
     for (const auto& s : sh_.slots) m = std::min(m, s.lvt_hint.load(std::memory_order_relaxed));
     slowest_ = m;
@@ -1055,7 +1068,7 @@ class Worker final : public Engine {
     flush_sends();
     if (adaptive_) refresh_hints();
     const bool needs_gvt = heap_.empty() || !allowed_by_gvt(heap_.top_time());
-    if (needs_gvt || (spins & 255) == 255) maybe_start_round();
+    if ((needs_gvt && round_could_advance()) || (spins & 255) == 255) maybe_start_round();
     if (my_round_ > sh_.done_round.load(std::memory_order_acquire)) try_complete(my_round_);
     ++spins;
     if (spins < 64) return;
