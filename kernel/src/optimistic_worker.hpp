@@ -383,8 +383,10 @@ class Worker final : public Engine {
     Event* e = next_event();
     if (e == nullptr) return false;
     // The first event past GVT: say so at once, not up to kHintEvery events later, since a worker
-    // waiting for GVT starts its round on this hint (round_could_advance).
-    if (adaptive_ && published_hint_ <= gvt_ && e->key_.time > gvt_) [[unlikely]]
+    // held by the window waits for GVT and starts its round on this hint (round_could_advance).
+    // Only with a window, where workers wait for GVT at every slice; unbounded (PHOLD) they
+    // rarely wait for it, and the hint, which also steers the adaptive lead, stays as it was.
+    if (window_ > 0 && adaptive_ && published_hint_ <= gvt_ && e->key_.time > gvt_) [[unlikely]]
       publish_hint(e->key_.time);
     process(e);
     if (++since_round_ >= gvt_interval_ && round_could_advance()) maybe_start_round();
