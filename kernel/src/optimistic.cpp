@@ -18,6 +18,7 @@ RunStats run_optimistic(Setup& setup) {
     for (auto& w : cluster.workers) threads.emplace_back([w = w.get()] { w->run(); });
     CommitThread(cluster.sh, cluster.sink).run_until_workers_finish();
   }
+  if (cluster.sh.internal_error) throw InternalError(*cluster.sh.failure);
   cluster.sink.throw_if_failed();  // the commit thread stopped the run on it
   if (cluster.sh.failure) throw RunError(*cluster.sh.failure);
   RunStats s = cluster.stats();

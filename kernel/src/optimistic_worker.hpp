@@ -19,6 +19,7 @@
 #include "commit_merge.hpp"
 #include "event_pool.hpp"
 #include "executor.hpp"
+#include "fault_hook.hpp"
 #include "log.hpp"
 #include "pending_set.hpp"
 #include "spsc_ring.hpp"
@@ -212,12 +213,21 @@ struct Shared {
     if (!failure) failure = std::move(msg);
     stop.store(true, std::memory_order_release);
   }
+  // A broken invariant: stop now, and say so rather than any model error or other failure.
+  void fail_internal(std::string msg) {
+    std::lock_guard lock(fail_mu);
+    if (!internal_error) failure = std::move(msg);
+    internal_error = true;
+    stop.store(true, std::memory_order_release);
+  }
+  bool internal_error = false;  // under fail_mu until the workers have stopped
 
   // A committed event's model error, found while committing GVT round `round`. The run reports
   // the earliest such error, as the sequential run would: every worker finishes committing that
   // round (finding any earlier error on its LPs) before it stops.
   void fail_committed(const EventKey& key, const std::string& msg, std::uint64_t round) {
     std::lock_guard lock(fail_mu);
+    if (internal_error) return;
     if (!failure || !failure_key || key < *failure_key) {
       failure = msg;
       failure_key = key;
@@ -610,6 +620,11 @@ class Worker final : public Engine {
   // and run before the anti-message of the first one, which took the longer way.
   void receive_anti(Lp& lp, Event* anti) {
     Event* twin = anti->twin();
+    if (!(twin->key_ == anti->key_) || twin->dst_ != anti->dst_) [[unlikely]] {
+      broken("an anti-message that does not match its twin", lp.id, anti->key_.time);
+      pool_.release(anti);
+      return;
+    }
     if (anti->key_ <= lp.lvt) {
       Index i = first_at_or_after(lp, anti->key_);
       const Index end = lp.processed.end();
@@ -758,8 +773,8 @@ class Worker final : public Engine {
   }
 
   void process(Event* e) {
-    if (e->key_.time < gvt_) [[unlikely]]
-      ++gvt_violations_;  // GVT promised nothing below it would run again
+    if (e->key_.time < gvt_) [[unlikely]]  // GVT promised nothing below it would run again
+      broken("an event below GVT ran", sh_.setup.lp_of[e->dst_], e->key_.time);
     ActorBase& a = *actors_[e->dst_];
     Lp& lp = *sh_.lp_store[a.lp_];
     ProcessedEntry pe{e,     lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0,
@@ -858,8 +873,21 @@ class Worker final : public Engine {
   void rollback(Lp& lp, Index first) {
     const Index end = lp.processed.end();
     if (first >= end) return;
-    if (lp.processed[first].ev->key_.time < gvt_ || first < lp.commit_idx) [[unlikely]]
-      ++gvt_violations_;
+    if (first < lp.commit_idx || lp.processed[first].ev->key_.time < gvt_) [[unlikely]] {
+      broken("a rollback below the commit point", lp.id, lp.processed[first].ev->key_.time);
+      return;
+    }
+    if (fault(Fault::safe_event_rolled_back)) lp.processed[end - 1].safe = true;
+    // Where the coast forward starts, found before anything is undone: a rollback stopped by a
+    // broken invariant leaves the LP as it was, for the cleanup.
+    const bool no_ckpt = fault(Fault::coast_without_checkpoint);  // as if none were marked
+    Index c = first;
+    while (c > lp.processed.begin() && (no_ckpt || !lp.processed[c].checkpoint)) --c;
+    if (no_ckpt || !lp.processed[c].checkpoint) [[unlikely]] {  // the first live entry is one
+      broken("a coast-forward without a checkpoint to start from", lp.id,
+             lp.processed[first].ev->key_.time);
+      return;
+    }
     ++lp.stats.rollbacks;
     rolled_back_since_flush_ = true;
     Index sent_end = lp.sent.end();
@@ -868,8 +896,10 @@ class Worker final : public Engine {
       for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s]);
       sent_end = pe.sent_begin;
       push_pending(pe.ev);
-      if (pe.safe) [[unlikely]]
-        ++safe_violations_;  // the horizon promised that this could not happen
+      if (pe.safe) [[unlikely]] {  // the horizon promised that this could not happen
+        ++safe_violations_;
+        broken("an event below the safe horizon was rolled back", lp.id, pe.ev->key_.time);
+      }
       ++lp.stats.rolled_back;
       ++rolled_back_;
     }
@@ -877,8 +907,6 @@ class Worker final : public Engine {
     lp.sent.truncate(f.sent_begin);
     lp.out.truncate(f.out_begin);
 
-    Index c = first;
-    while (!lp.processed[c].checkpoint) --c;  // the first live entry is always a checkpoint
     // Newest first, so that each actor ends with its earliest snapshot since the checkpoint; an
     // actor whose snapshot is undone must be saved again.
     for (Index i = end; i-- > c;) {
@@ -906,6 +934,7 @@ class Worker final : public Engine {
   void send_anti(Event* twin) {
     Event* a = pool_.allocate(sizeof(Event*));
     a->key_ = twin->key_;
+    if (fault(Fault::anti_mismatch)) ++a->key_.seq;
     a->dst_ = twin->dst_;
     a->set_twin(twin);
     a->flags_ = Event::kAnti;
@@ -989,9 +1018,33 @@ class Worker final : public Engine {
         safe_round_ = seen_round_;
       }
       adapt_lead(gvt_);
-      if (!(gvt_ < end_) || sh_.fail_round.load(std::memory_order_acquire) <= done)
+      if (!(gvt_ < end_) || sh_.fail_round.load(std::memory_order_acquire) <= done) {
         finished_ = true;
+        // Pending events are never below GVT (cancelled ones included: GVT counts them).
+        if (!heap_.empty() && heap_.top_time() < std::min(gvt_, end_)) [[unlikely]]
+          broken("an event below GVT was left unrun", sh_.setup.lp_of[heap_.top_event()->dst_],
+                 heap_.top_time());
+      }
     }
+  }
+
+  // A kernel invariant does not hold: stop the run, naming it, the worker, the LP (-1: none) and
+  // the times. Counted in gvt_violations too, for the tests that read the statistics.
+  [[gnu::cold, gnu::noinline]] void broken(const char* what, std::int64_t lp, double time,
+                                           double previous_gvt = -kInf) {
+    ++gvt_violations_;
+    char buf[320];
+    if (lp >= 0)
+      std::snprintf(buf, sizeof buf,
+                    "internal error: kernel invariant broken: %s (worker %u, LP %lld, event time "
+                    "%.17g, GVT %.17g)",
+                    what, id_, static_cast<long long>(lp), time, gvt_);
+    else
+      std::snprintf(buf, sizeof buf,
+                    "internal error: kernel invariant broken: %s (worker %u, new GVT %.17g, "
+                    "previous GVT %.17g)",
+                    what, id_, time, previous_gvt);
+    sh_.fail_internal(buf);
   }
 
   void try_complete(std::uint64_t r) {
@@ -1013,9 +1066,11 @@ class Worker final : public Engine {
       pending += s.pending_bytes.load(std::memory_order_relaxed);
     }
     const double old = sh_.gvt.load(std::memory_order_relaxed);
-    if (g < old) {  // cannot happen for a correct cut; counted, and GVT kept monotone
-      ++gvt_violations_;
-      g = old;
+    if (fault(Fault::gvt_backwards) && std::isfinite(old) && old > 0) g = old - 1;
+    if (fault(Fault::gvt_too_high) && std::isfinite(g)) g += 1000;
+    if (g < old) [[unlikely]] {  // cannot happen for a correct cut
+      broken("GVT went backwards", -1, g, old);
+      return;
     }
     update_throttle(mem, pending, g);
     plan_migration(r);

@@ -115,6 +115,14 @@ class RunError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A broken invariant of the kernel (GVT going backwards, an event below GVT running, a rollback
+// below the commit point, an anti-message that does not match its twin, a coast-forward without
+// a checkpoint, a safe event undone): a kernel bug, never the model's. The run stops at once.
+class InternalError : public RunError {
+ public:
+  using RunError::RunError;
+};
+
 // Runs the model to options.end_time in the chosen mode. Throws RunError on a model error.
 RunStats run(Model& model, const RunOptions& options);
 
