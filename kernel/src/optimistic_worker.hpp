@@ -601,8 +601,10 @@ class Worker final : public Engine {
     if (e->key_ < lp.lvt) {
       // Below an event already committed (a safe one commits as soon as it runs): nothing can
       // undo that one, and the horizon promised that this could not happen.
-      if (e->key_ < lp.freed_key) [[unlikely]]
+      if (e->key_ < lp.freed_key) [[unlikely]] {
         ++safe_violations_;
+        broken("a straggler below an event already committed", lp.id, e->key_.time);
+      }
       ++primary_;
       ++causes_[e->type_].primary;
       rollback(lp, first_after(lp, e->key_));
