@@ -164,6 +164,11 @@ TEST(EventOrder, EqualTimeEventsOrderedBySenderNotArrival) {
 
 // ---- pending set ----
 
+// Erases every key of `src` from the reference, as remove_if does from the set; how many.
+std::size_t erase_source(std::multiset<EventKey>& ref, ActorId src) {
+  return std::erase_if(ref, [src](const EventKey& k) { return k.src == src; });
+}
+
 TEST(PendingSet, MatchesMultisetUnderRandomPushPopAndRemoveIf) {
   EventPool pool;
   PendingSet heap;
@@ -199,15 +204,7 @@ TEST(PendingSet, MatchesMultisetUnderRandomPushPopAndRemoveIf) {
         removed.push_back(e);
         return true;
       });
-      std::size_t expect = 0;
-      for (auto it = ref.begin(); it != ref.end();)
-        if (it->src == victim) {
-          it = ref.erase(it);
-          ++expect;
-        } else {
-          ++it;
-        }
-      EXPECT_EQ(removed.size(), expect);
+      EXPECT_EQ(removed.size(), erase_source(ref, victim));
       for (Event* e : removed) pool.release(e);
     }
     ASSERT_EQ(heap.size(), ref.size());
@@ -291,15 +288,7 @@ TEST_P(PendingSetLoad, PopsInKeyOrderAndKeepsTheInvariants) {
           ++removed;
           return true;
         });
-        std::size_t expect = 0;
-        for (auto it = ref.begin(); it != ref.end();)
-          if (it->src == victim) {
-            it = ref.erase(it);
-            ++expect;
-          } else {
-            ++it;
-          }
-        ASSERT_EQ(removed, expect);
+        ASSERT_EQ(removed, erase_source(ref, victim));
       } else if (!ref.empty()) {
         ASSERT_FALSE(set.empty());
         ASSERT_EQ(set.top_time(), ref.begin()->time);

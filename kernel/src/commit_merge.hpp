@@ -59,11 +59,12 @@ struct RecordBatch {
 };
 
 // Delivers every record of `batches` (each sorted by key) in key order, in place: lock-step's
-// per-window merge, where every record is deliverable at once and nothing needs keeping.
-inline void deliver_merged(std::span<const RecordBatch* const> batches, CommitSink& sink) {
-  constexpr std::size_t kMax = 64;  // more workers than this go through CommitMerger instead
-  std::size_t next[kMax] = {};
+// per-window merge, where every record is deliverable at once and nothing needs keeping. `next`
+// is the caller's scratch (one cursor per batch), kept for its capacity.
+inline void deliver_merged(std::span<const RecordBatch* const> batches,
+                           std::vector<std::size_t>& next, CommitSink& sink) {
   const std::size_t n = batches.size();
+  next.assign(n, 0);
   for (;;) {
     std::size_t best = n;
     for (std::size_t s = 0; s < n; ++s) {

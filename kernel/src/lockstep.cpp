@@ -81,6 +81,7 @@ struct Shared {
   std::barrier<> barrier;
   std::vector<std::unique_ptr<Worker>> workers;
   std::vector<const RecordBatch*> batches;  // the workers' records_, for the merge
+  std::vector<std::size_t> merge_next;      // the merge's cursors (worker 0, between barriers)
   std::vector<unsigned> worker_of_lp;
   std::vector<LpStats> per_lp;  // entry l written only by the worker owning LP l
   std::atomic<bool> failed{false};
@@ -168,13 +169,7 @@ void Worker::run() {
       } else {
         // Each worker's records are in key order already (it ran its events in order): merged
         // in place, no copy.
-        if (sh_.batches.size() <= 64) {
-          deliver_merged(sh_.batches, sh_.sink);
-        } else {
-          CommitMerger merger(sh_.batches.size());
-          for (std::size_t w = 0; w < sh_.batches.size(); ++w) merger.add(w, *sh_.batches[w]);
-          merger.deliver_below(kInf, sh_.sink);
-        }
+        deliver_merged(sh_.batches, sh_.merge_next, sh_.sink);
         for (auto& w : sh_.workers) w->records_.clear();
         if (sh_.sink.failed()) sh_.failed.store(true, std::memory_order_relaxed);
       }

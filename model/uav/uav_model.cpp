@@ -26,6 +26,13 @@ void add(SendCounters& total, const SendCounters& c) {
   for (std::size_t i = 0; i < c.radio.size(); ++i) total.radio[i] += c.radio[i];
 }
 
+// The twin on its own: one thread, one LP.
+RunOptions sequential(RunOptions o) {
+  o.mode = Mode::sequential;
+  o.threads = o.lps = 1;
+  return o;
+}
+
 }  // namespace
 
 UavModel::UavModel(const Params& p, const RunOptions& options, std::string listing,
@@ -98,10 +105,7 @@ void UavModel::prepare(const RunOptions& options, Auxiliary how) {
                         : options.threads == 0           ? cores
                                                          : options.threads;
   if (how == Auxiliary::beside && cores > busy) {
-    RunOptions o = options;
-    o.mode = Mode::sequential;
-    o.threads = 1;
-    o.lps = 1;
+    RunOptions o = sequential(options);
     o.stop = &twin_stop_;
     twin_ = std::async(std::launch::async, [this, p = sc_.p, o] {
       const auto t0 = std::chrono::steady_clock::now();
@@ -155,10 +159,7 @@ void UavModel::compute_metrics() {
     if (l.targets == 0) {
       m.mnt = m.nt_mean;
     } else {
-      RunOptions o = options_;
-      o.mode = Mode::sequential;
-      o.threads = o.lps = 1;
-      m.mnt = measure_mnt(sc_.p, o);
+      m.mnt = measure_mnt(sc_.p, sequential(options_));
     }
     m.mnt_measured = true;
     mnt_known_ = true;
