@@ -6,7 +6,6 @@
 // start the next window at the earliest pending time. Nothing is ever rolled back.
 #include <algorithm>
 #include <atomic>
-#include <barrier>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -17,6 +16,7 @@
 #include "event_pool.hpp"
 #include "executor.hpp"
 #include "pending_set.hpp"
+#include "spin_barrier.hpp"
 #include "uavwarp/context.hpp"
 
 namespace uavwarp::detail {
@@ -75,10 +75,10 @@ struct Shared {
   CommitSink& sink;
   Fingerprint fp;
   EventPool::Depot depot;  // declared before workers: it outlives their pools
-  // std::barrier spins briefly, then sleeps on a futex. Boost.Fiber's barrier, tried first, parks
-  // the thread's fiber scheduler and costs a scheduler time slice per window when the cores are
-  // shared (bench/bench_concurrency: see kernel/README.md).
-  std::barrier<> barrier;
+  // Boost.Fiber's barrier, tried first, parks the thread's fiber scheduler and costs a scheduler
+  // time slice per window when the cores are shared (bench/bench_concurrency: see
+  // kernel/README.md); std::barrier, used next, sleeps on a futex after a few spins.
+  SpinBarrier barrier;
   std::vector<std::unique_ptr<Worker>> workers;
   std::vector<const RecordBatch*> batches;  // the workers' records_, for the merge
   std::vector<std::size_t> merge_next;      // the merge's cursors (worker 0, between barriers)

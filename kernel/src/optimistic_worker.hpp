@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "commit_merge.hpp"
+#include "cpu_relax.hpp"
 #include "event_pool.hpp"
 #include "executor.hpp"
 #include "fault_hook.hpp"
@@ -268,6 +269,13 @@ class Worker final : public Engine {
     balance_ = o.balance && sh.setup.threads > 1;
     migrate_every_ = o.migrate_every;
     safe_horizon_ = o.safe_horizon && lookahead_ > 0;
+    // With a core per worker, a waiting worker spins (about a millisecond) before it yields: on
+    // paper.toml at 2 threads the workers wait for each other at every half slice, tens of
+    // microseconds each time, and a yield there (a system call, slow under this VM's
+    // hypervisor) took 16% of the samples and raised the idle time by a third. With more workers
+    // than cores, spinning would hold a core another worker needs: yield early as before.
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    spin_limit_ = sh.setup.threads <= cores ? 4096 : 64;
   }
 
   void add_lp(Lp* lp) {
@@ -1121,17 +1129,21 @@ class Worker final : public Engine {
   // fossil collection each: a worker held one lead ahead idles between single events, and when
   // it started a round every 64th idle call, the PHOLD reference load at 2 threads ran 16,000 to
   // 54,000 rounds instead of 6,400. It starts one only when it has waited long enough to sleep
-  // (every 256th call in a row). One that waits for GVT itself (nothing pending, end time,
+  // (then every 256th call in a row). One that waits for GVT itself (nothing pending, end time,
   // window, throttle) starts one whenever none is running.
   void idle(unsigned& spins) {
     flush_sends();
     if (adaptive_) refresh_hints();
     const bool needs_gvt = heap_.empty() || !allowed_by_gvt(heap_.top_time());
-    if ((needs_gvt && round_could_advance()) || (spins & 255) == 255) maybe_start_round();
+    const bool sleeping = spins + 1 >= spin_limit_ * 4 && (spins & 255) == 255;
+    if ((needs_gvt && round_could_advance()) || sleeping) maybe_start_round();
     if (my_round_ > sh_.done_round.load(std::memory_order_acquire)) try_complete(my_round_);
     ++spins;
-    if (spins < 64) return;
-    if (spins < 256) {
+    if (spins < spin_limit_) {
+      cpu_relax();
+      return;
+    }
+    if (spins < spin_limit_ * 4) {
       std::this_thread::yield();
       return;
     }
@@ -1493,6 +1505,7 @@ class Worker final : public Engine {
   double gvt_ = -kInf;
   std::int64_t memory_budget_ = 0;
   unsigned gvt_interval_ = 1024;
+  unsigned spin_limit_ = 64;  // idle calls that spin before the worker yields
   unsigned since_round_ = 0;
   unsigned complete_polls_ = 0;
 
