@@ -11,7 +11,7 @@
 #include <thread>
 #include <vector>
 
-#include "spsc_ring.hpp"
+#include "comm/spsc_ring.hpp"
 
 namespace {
 

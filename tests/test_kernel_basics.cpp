@@ -18,7 +18,7 @@
 #include <tuple>
 #include <unordered_set>
 
-#include "commit_merge.hpp"
+#include "commit/commit_merge.hpp"
 #include "event_pool.hpp"
 #include "log.hpp"
 #include "pending_set.hpp"

@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "executor.hpp"
-#include "optimistic_worker.hpp"
+#include "optimistic/cluster.hpp"
 #include "phold/phold.hpp"
 #include "uavwarp/cereal_eigen.hpp"
 #include "uavwarp/context.hpp"
@@ -363,7 +363,7 @@ class Harness {
   opt::Worker& w(unsigned i) { return *cluster.workers.at(i); }
   opt::Lp& lp(LpId l) { return cluster.lp(l); }
   RunStats stats() { return cluster.stats(); }
-  double gvt() const { return cluster.sh.gvt.load(); }
+  double gvt() const { return cluster.sh.rounds.gvt(); }
   // Call once, after the run (the model's finish() closes its outputs).
   std::uint64_t fingerprint() { return cluster.sh.fp.combine(model.finish()); }
   void run_to_end(unsigned gvt_every = 16) { opt::run_to_end(cluster, gvt_every); }
@@ -430,8 +430,8 @@ inline std::uint64_t run_interleaved(opt::Cluster& c, std::uint64_t seed,
   std::uint64_t n = 0;
   std::uint64_t seen_round = 0;
   for (; !c.sh.stop.load() && n < max_actions; ++n) {
-    if (on_gvt && c.sh.done_round.load() != seen_round) {
-      seen_round = c.sh.done_round.load();
+    if (on_gvt && c.sh.rounds.done() != seen_round) {
+      seen_round = c.sh.rounds.done();
       on_gvt(c);
     }
     if ((n & 63) == 0) {
@@ -452,7 +452,7 @@ inline std::uint64_t run_interleaved(opt::Cluster& c, std::uint64_t seed,
     } else if (action < 92) {
       w.maybe_start_round();
     } else if (action < 96) {
-      if (w.my_round() > c.sh.done_round.load()) w.try_complete(w.my_round());
+      if (w.my_round() > c.sh.rounds.done()) w.try_complete(w.my_round());
     } else {
       commit.collect(false);
     }

@@ -198,7 +198,7 @@ std::unique_ptr<ScriptModel> burst_model(unsigned n) {
 }
 
 TEST(TimeWarp, AFullBatchForOneWorkerGoesOutWithoutWaitingForTheFlush) {
-  constexpr unsigned kBatch = uavwarp::detail::optimistic::Worker::kFlushMessages;
+  constexpr unsigned kBatch = uavwarp::detail::Outboxes::kFlushMessages;
   for (const unsigned n : {kBatch - 1, kBatch, kBatch + 5}) {
     SCOPED_TRACE(n);
     auto rm = burst_model(n);
@@ -232,11 +232,11 @@ TEST(TimeWarp, ATakenMessageIsHandledAtTheNextDrainAndHoldsGvtBackUntilThen) {
   h.w(1).drain();     // takes B@2 and asks for its lines; not handled yet
   EXPECT_FALSE(h.w(1).step());
   h.w(0).try_complete(1);
-  EXPECT_EQ(h.cluster.sh.done_round.load(), 0u);  // B@2 is still in transit: no GVT yet
+  EXPECT_EQ(h.cluster.sh.rounds.done(), 0u);  // B@2 is still in transit: no GVT yet
   EXPECT_EQ(h.gvt(), -std::numeric_limits<double>::infinity());
   h.w(1).drain();  // handles it: an old-colour receipt after the cut
   h.w(0).try_complete(1);
-  EXPECT_EQ(h.cluster.sh.done_round.load(), 1u);
+  EXPECT_EQ(h.cluster.sh.rounds.done(), 1u);
   EXPECT_EQ(h.gvt(), 2.0);
   ASSERT_TRUE(h.w(1).step());
   EXPECT_EQ(m->executed(1).size(), 1u);
@@ -273,7 +273,7 @@ TEST(TimeWarp, AWorkerThatFindsTwoRoundsDoneAtOnceWritesProfileRowsForBoth) {
     h.w(0).gvt_step();  // both cut round 1
     h.w(1).gvt_step();
     h.w(0).try_complete(1);
-    ASSERT_EQ(h.cluster.sh.done_round.load(), 1u);
+    ASSERT_EQ(h.cluster.sh.rounds.done(), 1u);
     h.w(0).gvt_step();  // worker 0 sees round 1 done and starts round 2; worker 1 has not looked
     h.w(0).maybe_start_round();
     h.w(0).gvt_step();
@@ -282,7 +282,7 @@ TEST(TimeWarp, AWorkerThatFindsTwoRoundsDoneAtOnceWritesProfileRowsForBoth) {
     h.w(1).drain();              // worker 1 cuts round 2 on receipt
     ASSERT_EQ(h.w(1).my_round(), 2u);
     h.w(0).try_complete(2);
-    ASSERT_EQ(h.cluster.sh.done_round.load(), 2u);
+    ASSERT_EQ(h.cluster.sh.rounds.done(), 2u);
     h.w(1).gvt_step();  // finds rounds 1 and 2 done
     h.run_to_end();
   }
@@ -648,8 +648,8 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderSkew) {
       unsigned rounds = 0, bad_rounds = 0;
       run_skewed(h.cluster, {6, 3}, [&](opt::Cluster& c) {
         ++rounds;
-        if (c.sh.done_round.load() != c.sh.round.load()) ++bad_rounds;
-        const double g = c.sh.gvt.load();
+        if (c.sh.rounds.done() != c.sh.rounds.started()) ++bad_rounds;
+        const double g = c.sh.rounds.gvt();
         EXPECT_GE(g, prev);
         prev = g;
         std::uint64_t committed = 0;
@@ -694,7 +694,7 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderRandomInterleavings) {
       unsigned rounds = 0;
       run_interleaved(h.cluster, seed, [&](opt::Cluster& c) {
         ++rounds;
-        const double g = c.sh.gvt.load();
+        const double g = c.sh.rounds.gvt();
         EXPECT_GE(g, prev);
         prev = g;
         std::uint64_t below_gvt = 0;

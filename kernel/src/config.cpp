@@ -1,6 +1,8 @@
 #include "uavwarp/config.hpp"
 #include "uavwarp/string_literal.hpp"
 
+#include "time_limits.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -17,7 +19,7 @@ namespace uavwarp {
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using detail::kInf;
 constexpr std::int64_t kIntMax = std::numeric_limits<std::int64_t>::max();
 // A lower bound of denorm_min means "strictly positive"; messages show it as an open interval.
 constexpr double kPositive = std::numeric_limits<double>::denorm_min();

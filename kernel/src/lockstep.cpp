@@ -12,23 +12,22 @@
 #include <optional>
 #include <thread>
 
-#include "commit_merge.hpp"
+#include "commit/commit_merge.hpp"
 #include "event_pool.hpp"
 #include "executor.hpp"
 #include "pending_set.hpp"
 #include "spin_barrier.hpp"
+#include "time_limits.hpp"
 #include "uavwarp/context.hpp"
 
 namespace uavwarp::detail {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+struct LockstepShared;
 
-struct Shared;
-
-class Worker final : public Engine {
+class LockstepWorker final : public Engine {
  public:
-  Worker(Shared& sh, unsigned id);
+  LockstepWorker(LockstepShared& sh, unsigned id);
 
   Event* allocate(std::size_t payload) override { return pool_.allocate(payload); }
   void send(Event* e, Time delay) override;
@@ -58,7 +57,7 @@ class Worker final : public Engine {
  private:
   void process_window(Time window_end);
 
-  Shared& sh_;
+  LockstepShared& sh_;
   unsigned id_;
   Context ctx_;
   EventPool pool_;
@@ -68,8 +67,8 @@ class Worker final : public Engine {
   Time lookahead_;  // the model's, read once: send() is the hot path
 };
 
-struct Shared {
-  Shared(Setup& s, CommitSink& k)
+struct LockstepShared {
+  LockstepShared(Setup& s, CommitSink& k)
       : setup(s), sink(k), fp(s.actors.size()), barrier(s.threads), per_lp(s.lps) {}
   Setup& setup;
   CommitSink& sink;
@@ -79,7 +78,7 @@ struct Shared {
   // time slice per window when the cores are shared (bench/bench_concurrency: see
   // kernel/README.md); std::barrier, used next, sleeps on a futex after a few spins.
   SpinBarrier barrier;
-  std::vector<std::unique_ptr<Worker>> workers;
+  std::vector<std::unique_ptr<LockstepWorker>> workers;
   std::vector<const RecordBatch*> batches;  // the workers' records_, for the merge
   std::vector<std::size_t> merge_next;      // the merge's cursors (worker 0, between barriers)
   std::vector<unsigned> worker_of_lp;
@@ -89,7 +88,7 @@ struct Shared {
   std::uint64_t windows = 0;
 };
 
-Worker::Worker(Shared& sh, unsigned id)
+LockstepWorker::LockstepWorker(LockstepShared& sh, unsigned id)
     : outbox(sh.setup.threads),
       sh_(sh),
       id_(id),
@@ -98,7 +97,7 @@ Worker::Worker(Shared& sh, unsigned id)
       heap_(sh.setup.model.lookahead()),
       lookahead_(sh.setup.model.lookahead()) {}
 
-void Worker::send(Event* e, Time delay) {
+void LockstepWorker::send(Event* e, Time delay) {
   const Time la = lookahead_;
   if (delay < la) [[unlikely]] {
     const std::string msg = lookahead_violation("lock-step", sh_.setup.model, cur_actor_, *e, delay,
@@ -110,7 +109,7 @@ void Worker::send(Event* e, Time delay) {
   outbox[sh_.worker_of_lp[sh_.setup.lp_of[e->dst_]]].push_back(e);
 }
 
-void Worker::init_actor(ActorId a) {
+void LockstepWorker::init_actor(ActorId a) {
   const EventKey init_key{0.0, 0, a, 0};
   cur_key_ = &init_key;
   cur_actor_ = a;
@@ -118,7 +117,7 @@ void Worker::init_actor(ActorId a) {
   sh_.setup.actors[a]->init(ctx_);
 }
 
-void Worker::process_window(Time window_end) {
+void LockstepWorker::process_window(Time window_end) {
   const auto actors = sh_.setup.actors;
   const bool log = sh_.setup.message_log;
   // The window's events, and nothing pushed meanwhile (every send waits in an outbox), so they
@@ -141,7 +140,7 @@ void Worker::process_window(Time window_end) {
   }
 }
 
-void Worker::run() {
+void LockstepWorker::run() {
   const Time end = sh_.setup.options.end_time;
   const Time la = sh_.setup.model.lookahead();
   Progress progress(id_ == 0 && sh_.setup.options.progress, "lockstep", end);
@@ -189,7 +188,7 @@ void Worker::run() {
   progress.finish();
 }
 
-void Worker::take_inbound() {
+void LockstepWorker::take_inbound() {
   for (auto& w : sh_.workers) {
     for (Event* e : w->outbox[id_]) heap_.push(e);
     w->outbox[id_].clear();
@@ -197,7 +196,7 @@ void Worker::take_inbound() {
   next_time = heap_.min_time();
 }
 
-void Worker::release_all() {
+void LockstepWorker::release_all() {
   while (!heap_.empty()) pool_.release(heap_.pop());
   for (auto& box : outbox) {
     for (Event* e : box) pool_.release(e);
@@ -215,9 +214,9 @@ RunStats run_lockstep(Setup& setup) {
                    " (use --mode optimistic or sequential)");
   const auto t0 = std::chrono::steady_clock::now();
   CommitSink sink(setup.model, setup.options.message_log_path);
-  Shared sh(setup, sink);
+  LockstepShared sh(setup, sink);
   for (unsigned w = 0; w < setup.threads; ++w) {
-    sh.workers.push_back(std::make_unique<Worker>(sh, w));
+    sh.workers.push_back(std::make_unique<LockstepWorker>(sh, w));
     sh.batches.push_back(&sh.workers.back()->records_);
   }
   sh.worker_of_lp.resize(setup.lps);

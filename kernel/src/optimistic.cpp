@@ -3,8 +3,9 @@
 // Each worker owns a set of LPs and one pending-event heap for all of them; it always executes its
 // lowest-keyed event. An LP is the rollback unit: it keeps its processed events, the records of
 // what they sent, the states it saved and the output they emitted, until GVT commits them.
-// Design notes (state saving, cancellation, GVT, commit order) are in kernel/README.md.
-#include "optimistic_worker.hpp"
+// Its parts are in the folders beside this file (kernel/src/README.md); the design is in
+// kernel/README.md.
+#include "optimistic/cluster.hpp"
 
 namespace uavwarp::detail {
 

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "event_heap.hpp"
+#include "time_limits.hpp"
 
 namespace uavwarp::detail {
 
@@ -163,7 +164,6 @@ class PendingSet {
     EventKey key;
     Event* ev;
   };
-  static constexpr Time kInf = std::numeric_limits<Time>::infinity();
   static constexpr std::uint64_t kJudgeAfter = 4096;  // pops between judgements of the width
 
   bool from_run() const noexcept {

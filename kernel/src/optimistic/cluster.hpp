@@ -1,0 +1,130 @@
+// One optimistic run's threads and state: the shared state, the workers and their LPs, and the
+// commit sink; plus the drivers the tests use to run a cluster on one thread.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "executor.hpp"
+#include "optimistic/commit_thread.hpp"
+#include "optimistic/shared.hpp"
+#include "optimistic/worker.hpp"
+
+namespace uavwarp::detail::optimistic {
+
+// Shared state, workers and their LPs for one run; the initial events are sent on construction.
+class Cluster {
+ public:
+  explicit Cluster(Setup& setup) : sink(setup.model, setup.options.message_log_path), sh(setup) {
+    sh.t0 = std::chrono::steady_clock::now();
+    for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));
+    sh.worker_of_lp = std::vector<std::atomic<unsigned>>(setup.lps);
+    for (LpId l = 0; l < setup.lps; ++l) {
+      // Contiguous LPs on one worker: block partitions keep neighbouring actors together.
+      const unsigned w = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);
+      sh.lp_store.push_back(std::make_unique<Lp>(l));
+      sh.worker_of_lp[l].store(w, std::memory_order_relaxed);
+      workers[w]->add_lp(sh.lp_store.back().get());
+    }
+    for (ActorId a = 0; a < setup.actors.size(); ++a)
+      workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
+    for (auto& w : workers) w->flush_sends();
+  }
+  Cluster(const Cluster&) = delete;
+  Cluster& operator=(const Cluster&) = delete;
+  ~Cluster() {
+    // Events move between workers, so a block may belong to another worker's slab: hand every
+    // event back before any pool dies.
+    for (auto& lp : sh.lp_store) workers[0]->release_processed(*lp);
+    for (auto& w : workers) w->release_all();
+  }
+
+  // Which worker holds each LP now.
+  std::vector<unsigned> owners() const {
+    std::vector<unsigned> o;
+    for (const auto& w : sh.worker_of_lp) o.push_back(w.load());
+    return o;
+  }
+
+  Lp& lp(LpId l) { return *sh.lp_store[l]; }
+
+  // Totals over all LPs and workers, after the run.
+  RunStats stats() {
+    RunStats s;
+    s.per_lp.resize(sh.setup.lps);
+    for (const auto& lp : sh.lp_store) {
+      s.per_lp[lp->id] = lp->stats;
+      s.events_committed += lp->stats.committed;
+      s.events_processed += lp->stats.processed;
+      s.events_rolled_back += lp->stats.rolled_back;
+      s.rollbacks += lp->stats.rollbacks;
+    }
+    for (auto& w : workers) {
+      s.anti_messages += w->anti_messages();
+      s.primary_rollbacks += w->primary();
+      s.secondary_rollbacks += w->secondary();
+      s.gvt_violations += w->gvt_violations();
+      s.events_safe += w->events_safe();
+      s.safe_horizon_violations += w->safe_violations();
+      s.events_coasted += w->events_coasted();
+      s.idle_seconds.push_back(w->idle_seconds());
+    }
+    for (std::size_t t = 0; t < kMsgTypes; ++t) {
+      RollbackCause c;
+      for (auto& w : workers) {
+        c.primary += w->cause(static_cast<MsgType>(t)).primary;
+        c.secondary += w->cause(static_cast<MsgType>(t)).secondary;
+      }
+      if (c.primary == 0 && c.secondary == 0) continue;
+      c.type = sh.setup.model.message_name(static_cast<MsgType>(t));
+      s.rollback_causes.push_back(std::move(c));
+    }
+    s.gvt_rounds = sh.rounds.done();
+    s.throttle_rounds = sh.throttle.rounds();
+    s.lp_migrations = sh.balancer.moves();
+    return s;
+  }
+
+  CommitSink sink;
+  Shared sh;
+  std::vector<std::unique_ptr<Worker>> workers;
+};
+
+// Test drivers: a whole GVT round, and a run to the end, on the calling thread.
+inline void run_gvt_round(Cluster& c) {
+  c.workers[0]->maybe_start_round();
+  const std::uint64_t r = c.sh.rounds.started();
+  for (auto& w : c.workers) {
+    w->drain();
+    w->gvt_step();  // cut
+  }
+  for (auto& w : c.workers) w->drain();  // messages of the old colour
+  c.workers[0]->try_complete(r);
+  for (auto& w : c.workers) w->gvt_step();  // observe GVT, fossil-collect
+}
+
+// Round-robin over the workers, one event each, with a GVT round every `gvt_every` steps.
+inline void run_to_end(Cluster& c, unsigned gvt_every = 16) {
+  CommitThread commit(c.sh, c.sink);
+  for (unsigned n = 0; !c.sh.stop.load(); ++n) {
+    bool all_finished = true;
+    for (auto& w : c.workers) {
+      w->drain();
+      w->gvt_step();
+      if (!w->finished()) {
+        all_finished = false;
+        w->step();
+      }
+    }
+    if (all_finished) break;
+    if (n % gvt_every == 0) run_gvt_round(c);
+    commit.collect(false);
+  }
+  commit.collect(true);
+}
+
+}  // namespace uavwarp::detail::optimistic
