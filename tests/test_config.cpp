@@ -194,9 +194,11 @@ TEST(ConfigTest, MalformedAssignmentsAreRejected) {
   EXPECT_EQ(error_of([&] { c.set("phold.remote"); }),
             "--set phold.remote: expected key=value (e.g. phold.remote=0.5)");
   EXPECT_EQ(error_of([&] { c.set("=3"); }),
-            "--set =3: malformed key '' (expected 'key' or 'section.key')");
-  EXPECT_EQ(error_of([&] { c.set("a.b.c=1"); }),
-            "--set a.b.c=1: malformed key 'a.b.c' (expected 'key' or 'section.key')");
+            "--set =3: malformed key '' (expected 'key', 'section.key' or "
+            "'section.subsection.key')");
+  EXPECT_EQ(error_of([&] { c.set("a.b.c.d=1"); }),
+            "--set a.b.c.d=1: malformed key 'a.b.c.d' (expected 'key', 'section.key' or "
+            "'section.subsection.key')");
   EXPECT_NE(error_of([&] { c.set("a..b=1"); }).find("malformed key 'a..b'"), std::string::npos);
   EXPECT_NE(error_of([&] { c.set("phold={actors=3}"); }).find("cannot be a table"),
             std::string::npos);
@@ -233,10 +235,25 @@ TEST(ConfigTest, SectionThatIsNotATableIsAnError) {
             "test.toml:2: key 'phold': expected a [phold] section (a table), got an integer 3");
 }
 
-TEST(ConfigTest, NestedTablesAreRejected) {
-  EXPECT_EQ(
-      error_of([] { parse("[a]\nx = 1\n[a.b]\ny = 2\n"); }),
-      "test.toml:3: key 'a.b': nested tables are not supported (one level of [section] only)");
+TEST(ConfigTest, TablesDeeperThanASubsectionAreRejected) {
+  EXPECT_EQ(error_of([] { parse("[a]\nx = 1\n[a.b.c]\ny = 2\n"); }),
+            "test.toml:3: key 'a.b.c': nested tables are not supported (at most "
+            "[section.subsection])");
+}
+
+TEST(ConfigTest, SubsectionsAreReadListedAndChecked) {
+  Config c = parse("[a]\nx = 1\n[a.b]\ny = 2\n");
+  EXPECT_EQ(c.get_int("a.x", 0, 0, 10), 1);
+  EXPECT_EQ(c.get_int("a.b.y", 0, 0, 10), 2);
+  EXPECT_EQ(c.get_int("a.b.z", 5, 0, 10), 5);
+  EXPECT_EQ(c.listing(), "[a]\nx = 1\n\n[a.b]\ny = 2\nz = 5  # default\n");
+  c.set("a.b.w=3");
+  EXPECT_EQ(error_of([&] { c.check_unknown(); }),
+            "--set a.b.w=3: unknown key 'a.b.w' (did you mean 'a.b.y'?)");
+  // A subsection whose name is taken by a plain value: as for a section.
+  Config d = parse("[a]\nb = 3\n");
+  EXPECT_EQ(error_of([&] { d.get_int("a.b.y", 1, 1, 10); }),
+            "test.toml:2: key 'a.b': expected a [a.b] section (a table), got an integer 3");
 }
 
 TEST(ConfigTest, SyntaxErrorNamesOriginAndLine) {
@@ -332,8 +349,26 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
       "[run]\nend_time = 20\nseed = 7\n"
       "[kernel]\nmode = \"optimistic\"\nthreads = 4\nlps = 16\npartition = \"round-robin\"\n"
       "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
-      "gvt_interval = 100\nbalance = false\nsafe_horizon = false\n");
+      "gvt_interval = 100\nbalance = false\nsafe_horizon = false\n"
+      "[kernel.tuning]\nburst = 3\nbatch = 7\nflush_every = 99\nhint_every = 64\n"
+      "ring_slots = 16\nspin = 10\nbarrier_spin = 20\nlead_decrease = 0.75\n"
+      "lead_increase = 0.5\nlead_min = 0.5\nlead_max = 8\nbalance_rounds = 32\n"
+      "balance_threshold = 0.2\n");
   const uavwarp::RunOptions o = uavwarp::read_run_options(c);
+  const uavwarp::Tuning& t = o.tuning;
+  EXPECT_EQ(t.burst, 3u);
+  EXPECT_EQ(t.batch, 7u);
+  EXPECT_EQ(t.flush_every, 99u);
+  EXPECT_EQ(t.hint_every, 64u);
+  EXPECT_EQ(t.ring_slots, 16u);
+  EXPECT_EQ(t.spin, 10u);
+  EXPECT_EQ(t.barrier_spin, 20u);
+  EXPECT_EQ(t.lead_decrease, 0.75);
+  EXPECT_EQ(t.lead_increase, 0.5);
+  EXPECT_EQ(t.lead_min, 0.5);
+  EXPECT_EQ(t.lead_max, 8.0);
+  EXPECT_EQ(t.balance_rounds, 32u);
+  EXPECT_EQ(t.balance_threshold, 0.2);
   EXPECT_EQ(o.end_time, 20.0);
   EXPECT_EQ(o.seed, 7u);
   EXPECT_EQ(o.mode, uavwarp::Mode::optimistic);
@@ -349,6 +384,31 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_FALSE(o.safe_horizon);
   EXPECT_NO_THROW(c.check_unknown());
   EXPECT_EQ(c.listing().find("# default"), std::string::npos) << c.listing();
+}
+
+TEST(ConfigTest, TuningKeysAreValidated) {
+  const auto error = [](const std::string& text) {
+    return error_of([&] {
+      Config c = parse(text);
+      uavwarp::read_run_options(c);
+    });
+  };
+  EXPECT_EQ(error("[kernel.tuning]\nring_slots = 1000\n"),
+            "test.toml:2: key 'kernel.tuning.ring_slots': expected a power of two, got 1000");
+  EXPECT_EQ(error("[kernel.tuning]\nhint_every = 0\n"),
+            "test.toml:2: key 'kernel.tuning.hint_every': expected an integer in [1, 1048576], got "
+            "0");
+  EXPECT_EQ(error("[kernel]\nmode = \"optimistic\"\n[kernel.tuning]\nlead_decrease = 2\n"),
+            "test.toml:4: key 'kernel.tuning.lead_decrease': expected a number in (0, 1], got 2");
+  Config c = parse("[kernel.tuning]\nburts = 4\n");
+  uavwarp::read_run_options(c);
+  EXPECT_EQ(error_of([&] { c.check_unknown(); }),
+            "test.toml:2: unknown key 'kernel.tuning.burts' (did you mean 'kernel.tuning.burst'?)");
+  // The default listing names every tuning key, marked as defaults.
+  Config d = parse("");
+  uavwarp::read_run_options(d);
+  EXPECT_NE(d.listing().find("[kernel.tuning]\nburst = 8  # default\n"), std::string::npos)
+      << d.listing();
 }
 
 TEST(ConfigTest, RunOptionsModesAndPartitions) {

@@ -421,10 +421,18 @@ inline std::uint64_t run_skewed(opt::Cluster& c, SkewOptions so = {},
 // in GVT rounds, start and complete rounds) and of the commit thread's passes: the schedules real
 // threads produce (a worker skipping a round, the commit thread running between two workers'
 // fossil collections), reproducibly, on one thread.
-// `on_gvt` (if any) runs whenever a round completes.
+// `on_gvt` (if any) runs whenever a round completes. flush_every > 0: the workers batch their
+// sends (set_flush_every(flush_every)), and the harness flushes a worker's outboxes as the
+// worker loop does: after the burst that reaches flush_every events, and when it finds nothing
+// to run; *held_back (if given) counts the flushes after which events still waited in an
+// outbox (a full ring).
 inline std::uint64_t run_interleaved(opt::Cluster& c, std::uint64_t seed,
                                      const std::function<void(opt::Cluster&)>& on_gvt = {},
-                                     std::uint64_t max_actions = 20'000'000) {
+                                     std::uint64_t max_actions = 20'000'000,
+                                     unsigned flush_every = 0, std::uint64_t* held_back = nullptr) {
+  std::vector<unsigned> since_flush(c.workers.size(), 0);
+  if (flush_every > 0)
+    for (auto& w : c.workers) w->set_flush_every(flush_every);
   opt::CommitThread commit(c.sh, c.sink);
   uavwarp::Rng rng(seed, 0xC0FFEE);
   std::uint64_t n = 0;
@@ -439,12 +447,22 @@ inline std::uint64_t run_interleaved(opt::Cluster& c, std::uint64_t seed,
       for (auto& w : c.workers) all &= w->finished();
       if (all) break;
     }
-    auto& w = *c.workers[rng.below(c.workers.size())];
+    const std::size_t wi = rng.below(c.workers.size());
+    auto& w = *c.workers[wi];
     const auto action = rng.below(100);
     if (action < 70) {  // run a burst of events
       const auto k = 1 + rng.below(16);
-      for (std::uint64_t i = 0; i < k && !w.finished(); ++i)
-        if (!w.step()) break;
+      bool idle = false;
+      for (std::uint64_t i = 0; i < k && !w.finished(); ++i, ++since_flush[wi])
+        if (!w.step()) {
+          idle = true;
+          break;
+        }
+      if (flush_every > 0 && (idle || since_flush[wi] >= flush_every)) {
+        w.flush_sends();
+        since_flush[wi] = 0;
+        if (held_back && w.unflushed() > 0) ++*held_back;
+      }
     } else if (action < 82) {
       w.drain();
     } else if (action < 90) {

@@ -198,24 +198,27 @@ std::unique_ptr<ScriptModel> burst_model(unsigned n) {
 }
 
 TEST(TimeWarp, AFullBatchForOneWorkerGoesOutWithoutWaitingForTheFlush) {
-  constexpr unsigned kBatch = uavwarp::detail::Outboxes::kFlushMessages;
-  for (const unsigned n : {kBatch - 1, kBatch, kBatch + 5}) {
-    SCOPED_TRACE(n);
-    auto rm = burst_model(n);
-    const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 2, 100.0));
-    auto m = burst_model(n);
-    Harness h(*m, options(Mode::optimistic, 2, 2, 100.0));
-    h.w(0).set_flush_every(1000);               // the event-count bound never comes into it
-    ASSERT_TRUE(h.w(0).step());                 // A@1 sends the burst
-    EXPECT_EQ(h.w(0).unflushed(), n % kBatch);  // whole batches went out at once
-    const std::vector<Event*> in = h.w(1).take_inbox();
-    ASSERT_EQ(in.size(), n - n % kBatch);
-    for (std::size_t i = 0; i < in.size(); ++i) EXPECT_EQ(in[i]->key_.time, 2.0 + i);  // in order
-    for (Event* e : in) h.w(1).deliver(e);
-    h.run_to_end();
-    EXPECT_EQ(m->executed(1).size(), n);
-    expect_like_sequential(h, *m, ref);
-  }
+  // The default batch, and one set through kernel.tuning.batch.
+  for (const unsigned kBatch : {uavwarp::Tuning{}.batch, 5u})
+    for (const unsigned n : {kBatch - 1, kBatch, kBatch + 5}) {
+      SCOPED_TRACE("batch " + std::to_string(kBatch) + ", " + std::to_string(n) + " messages");
+      auto rm = burst_model(n);
+      const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 2, 100.0));
+      auto m = burst_model(n);
+      RunOptions o = options(Mode::optimistic, 2, 2, 100.0);
+      o.tuning.batch = kBatch;
+      Harness h(*m, o);
+      h.w(0).set_flush_every(1000);               // the event-count bound never comes into it
+      ASSERT_TRUE(h.w(0).step());                 // A@1 sends the burst
+      EXPECT_EQ(h.w(0).unflushed(), n % kBatch);  // whole batches went out at once
+      const std::vector<Event*> in = h.w(1).take_inbox();
+      ASSERT_EQ(in.size(), n - n % kBatch);
+      for (std::size_t i = 0; i < in.size(); ++i) EXPECT_EQ(in[i]->key_.time, 2.0 + i);  // in order
+      for (Event* e : in) h.w(1).deliver(e);
+      h.run_to_end();
+      EXPECT_EQ(m->executed(1).size(), n);
+      expect_like_sequential(h, *m, ref);
+    }
 }
 
 TEST(TimeWarp, ATakenMessageIsHandledAtTheNextDrainAndHoldsGvtBackUntilThen) {
@@ -677,50 +680,94 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderSkew) {
 // The same under random interleavings (workers cut, complete and observe rounds at different
 // moments): whenever a round completes, every event below the new GVT has run for good, i.e. the
 // LPs hold exactly the sequential run's events below GVT (committed or not yet).
+// One run of the GVT oracle: after every round, each LP's events below GVT must be exactly those
+// of the sequential run below it, and GVT must never go back. An LP's committed events are the
+// first of its sequential ones (a safe event commits as soon as it runs, possibly above the new
+// GVT), and its uncommitted processed events below GVT must make up the rest. flush_every > 0
+// takes the production send path (batched sends, taken messages held one drain; 0 sends every
+// message at once, as the step-by-step cases do), and a small ring_slots fills the rings so that
+// events wait in the outboxes (*held_back counts the flushes that left some). Returns how many
+// rounds were checked.
+unsigned check_gvt_oracle(Time la, std::uint64_t seed, unsigned flush_every, unsigned ring_slots,
+                          std::uint64_t* held_back = nullptr) {
+  const Time end = 25.0;
+  auto rm = random_model(24, Kind::plain, la, 0.7);
+  const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 1, end, seed));
+  auto m = random_model(24, Kind::cereal, la, 0.7);
+  m->no_output();  // keep this test off the committed-output path (CommitMerger tests)
+  RunOptions o = options(Mode::optimistic, 2 + seed % 3, 12, end, seed, seed % 3);
+  o.tuning.ring_slots = ring_slots;
+  Harness h(*m, o);
+  std::vector<std::vector<double>> times(h.setup.lps);  // by LP, in commit (key) order
+  for (const auto& c : ref.committed) times[h.setup.lp_of[c.actor]].push_back(c.key.time);
+  double prev = -INFINITY;
+  unsigned rounds = 0;
+  const std::uint64_t actions = run_interleaved(
+      h.cluster, seed,
+      [&](opt::Cluster& c) {
+        ++rounds;
+        const double g = c.sh.rounds.gvt();
+        EXPECT_GE(g, prev);
+        prev = g;
+        for (LpId l = 0; l < h.setup.lps; ++l) {
+          opt::Lp& lp = c.lp(l);
+          const std::vector<double>& t = times[l];
+          ASSERT_LE(lp.stats.committed, t.size()) << "LP " << l;
+          std::uint64_t below_gvt = static_cast<std::uint64_t>(
+              std::count_if(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(lp.stats.committed),
+                            [&](double x) { return x < g; }));
+          for (opt::Index i = lp.commit_idx; i < lp.processed.end(); ++i)
+            below_gvt += lp.processed[i].ev->key_.time < g;
+          const auto expect =
+              static_cast<std::uint64_t>(std::lower_bound(t.begin(), t.end(), g) - t.begin());
+          EXPECT_EQ(below_gvt, expect) << "LP " << l << ", GVT " << g << " after round " << rounds;
+        }
+      },
+      20'000'000, flush_every, held_back);
+  EXPECT_LT(actions, 20'000'000u) << "livelock";
+  EXPECT_GE(rounds, 2u);  // a random interleaving may finish in few rounds
+  EXPECT_GE(h.gvt(), end);
+  EXPECT_GT(h.stats().rollbacks, 0u);
+  // The cereal-state model has the same event sequence (its final digest differs): compare
+  // counts. (Committed output under interleavings: DeterminismOutput.*Interleavings.)
+  EXPECT_EQ(h.stats().events_committed, ref.stats.events_committed);
+  EXPECT_EQ(m->total_count(), ref.stats.events_committed);
+  EXPECT_EQ(h.stats().gvt_violations, 0u);
+  EXPECT_EQ(h.stats().safe_horizon_violations, 0u);
+  return rounds;
+}
+
 TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderRandomInterleavings) {
   unsigned all_rounds = 0;  // how often the oracle was consulted, over every run
   for (Time la : {0.0, 0.25}) {
     for (std::uint64_t seed = 1; seed <= 8; ++seed) {
       SCOPED_TRACE("lookahead " + std::to_string(la) + " seed " + std::to_string(seed));
-      const Time end = 25.0;
-      auto rm = random_model(24, Kind::plain, la, 0.7);
-      const Reference ref = run_sequential(*rm, options(Mode::sequential, 1, 1, end, seed));
-      std::vector<double> times;
-      for (const auto& c : ref.committed) times.push_back(c.key.time);
-      auto m = random_model(24, Kind::cereal, la, 0.7);
-      m->no_output();  // keep this test off the committed-output path (CommitMerger tests)
-      Harness h(*m, options(Mode::optimistic, 2 + seed % 3, 12, end, seed, seed % 3));
-      double prev = -INFINITY;
-      unsigned rounds = 0;
-      run_interleaved(h.cluster, seed, [&](opt::Cluster& c) {
-        ++rounds;
-        const double g = c.sh.rounds.gvt();
-        EXPECT_GE(g, prev);
-        prev = g;
-        std::uint64_t below_gvt = 0;
-        for (LpId l = 0; l < h.setup.lps; ++l) {
-          opt::Lp& lp = c.lp(l);
-          below_gvt += lp.stats.committed;
-          for (opt::Index i = lp.commit_idx; i < lp.processed.end(); ++i)
-            below_gvt += lp.processed[i].ev->key_.time < g;
-        }
-        const auto expect = static_cast<std::uint64_t>(
-            std::lower_bound(times.begin(), times.end(), g) - times.begin());
-        EXPECT_EQ(below_gvt, expect) << "GVT " << g << " after round " << rounds;
-      });
-      EXPECT_GE(rounds, 2u);  // a random interleaving may finish in few rounds
-      all_rounds += rounds;
-      EXPECT_GE(h.gvt(), end);
-      EXPECT_GT(h.stats().rollbacks, 0u);
-      // The cereal-state model has the same event sequence (its final digest differs): compare
-      // counts. (Committed output under interleavings: DeterminismOutput.*Interleavings.)
-      EXPECT_EQ(h.stats().events_committed, ref.stats.events_committed);
-      EXPECT_EQ(m->total_count(), ref.stats.events_committed);
-      EXPECT_EQ(h.stats().gvt_violations, 0u);
-      EXPECT_EQ(h.stats().safe_horizon_violations, 0u);
+      all_rounds += check_gvt_oracle(la, seed, 0, uavwarp::Tuning{}.ring_slots);
     }
   }
   EXPECT_GE(all_rounds, 64u);  // 16 runs: on average more than 4 rounds checked each
+}
+
+// The same oracle on the send path of a threaded run: sends batched per destination, messages
+// taken from the transport handled one drain later, and (ring_slots 8) rings that fill, so that
+// events wait in the outboxes across cuts.
+TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumOnTheProductionSendPath) {
+  unsigned all_rounds = 0;
+  for (Time la : {0.0, 0.25}) {
+    for (const unsigned flush_every : {7u, 256u}) {
+      for (const unsigned ring_slots : {8u, 4096u}) {
+        for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+          SCOPED_TRACE("lookahead " + std::to_string(la) + ", flush every " +
+                       std::to_string(flush_every) + ", ring " + std::to_string(ring_slots) +
+                       ", seed " + std::to_string(seed));
+          std::uint64_t held_back = 0;
+          all_rounds += check_gvt_oracle(la, seed, flush_every, ring_slots, &held_back);
+          if (ring_slots == 8) EXPECT_GT(held_back, 0u);  // the ring did fill
+        }
+      }
+    }
+  }
+  EXPECT_GE(all_rounds, 128u);  // 32 runs
 }
 
 TEST(TimeWarp, GvtRoundsOnAFreshClusterAreMonotone) {

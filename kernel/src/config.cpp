@@ -113,13 +113,18 @@ bool bare_key_char(char c) {
   return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
 }
 
+// "key", "section.key" or "section.subsection.key" (as [kernel.tuning]).
 bool valid_key(std::string_view key) {
-  auto dot = key.find('.');
   auto part_ok = [](std::string_view p) {
     return !p.empty() && std::all_of(p.begin(), p.end(), bare_key_char);
   };
-  if (dot == std::string_view::npos) return part_ok(key);
-  return part_ok(key.substr(0, dot)) && part_ok(key.substr(dot + 1));
+  for (int parts = 1; parts <= 3; ++parts) {
+    const auto dot = key.find('.');
+    if (dot == std::string_view::npos) return part_ok(key);
+    if (!part_ok(key.substr(0, dot))) return false;
+    key.remove_prefix(dot + 1);
+  }
+  return false;
 }
 
 std::string trim(std::string_view s) {
@@ -190,32 +195,37 @@ struct Config::Impl {
     entries.insert_or_assign(key, std::move(e));
   }
 
+  // Keys of [section] and of [section.subsection] tables; anything deeper is an error.
   void flatten(const toml::value& root) {
     const toml::value* nested = nullptr;  // the first by line: tables iterate in no fixed order
     std::string nested_key;
-    for (const auto& [name, v] : root.as_table()) {
+    const auto add = [&](const std::string& key, const toml::value& v, bool deepest) {
       if (!v.is_table()) {
-        add_from_file(name, v);
-        continue;
+        add_from_file(key, v);
+        return true;
       }
+      if (deepest && (!nested || v.location().line() < nested->location().line())) {
+        nested = &v;
+        nested_key = key;
+      }
+      return false;
+    };
+    for (const auto& [name, v] : root.as_table()) {
+      if (add(name, v, false)) continue;
       for (const auto& [sub, sv] : v.as_table()) {
-        if (!sv.is_table()) {
-          add_from_file(name + "." + sub, sv);
-        } else if (!nested || sv.location().line() < nested->location().line()) {
-          nested = &sv;
-          nested_key = name + "." + sub;
-        }
+        if (add(name + "." + sub, sv, false)) continue;
+        for (const auto& [k, kv] : sv.as_table()) add(name + "." + sub + "." + k, kv, true);
       }
     }
     if (nested)
       throw ConfigError(where_in_file(*nested) + ": key '" + nested_key +
-                        "': nested tables are not supported (one level of [section] only)");
+                        "': nested tables are not supported (at most [section.subsection])");
   }
 
   // Marks the key as read. A "section.key" whose section is a plain value is an error: the
   // read would otherwise silently fall back to its default.
   Entry* find(std::string_view key) {
-    if (const auto dot = key.find('.'); dot != std::string_view::npos) {
+    for (auto dot = key.find('.'); dot != std::string_view::npos; dot = key.find('.', dot + 1)) {
       if (auto s = entries.find(key.substr(0, dot)); s != entries.end()) {
         const std::string section(key.substr(0, dot));
         throw ConfigError(s->second.where + ": key '" + section + "': expected a [" + section +
@@ -335,7 +345,8 @@ void Config::set(const std::string& assignment, const std::string& origin) {
     throw ConfigError(where + ": expected key=value (e.g. phold.remote=0.5)");
   const std::string key = trim(assignment.substr(0, eq));
   if (!valid_key(key))
-    throw ConfigError(where + ": malformed key '" + key + "' (expected 'key' or 'section.key')");
+    throw ConfigError(where + ": malformed key '" + key +
+                      "' (expected 'key', 'section.key' or 'section.subsection.key')");
 
   toml::value v = value_text;
   try {
@@ -355,6 +366,16 @@ std::int64_t Config::get_int(std::string_view key, std::int64_t def, std::int64_
                              std::int64_t hi) {
   const Impl::Entry* e = impl_->find(key);
   const std::int64_t x = e ? impl_->to_int(key, e->value, e->where, lo, hi) : def;
+  impl_->record(key, toml::value(x), e == nullptr);
+  return x;
+}
+
+std::int64_t Config::get_power_of_two(std::string_view key, std::int64_t def, std::int64_t lo,
+                                      std::int64_t hi) {
+  const Impl::Entry* e = impl_->find(key);
+  const std::int64_t x = e ? impl_->to_int(key, e->value, e->where, lo, hi) : def;
+  if (e && (x <= 0 || (x & (x - 1)) != 0))
+    Impl::fail(*e, key, "expected a power of two, got " + std::to_string(x));
   impl_->record(key, toml::value(x), e == nullptr);
   return x;
 }
@@ -486,20 +507,24 @@ std::string Config::listing() const {
   // TOML puts top-level keys before the first [section] header, whatever the read order.
   std::string out;
   std::vector<std::string> sections;
+  // A key's section is everything before its last dot ("kernel.tuning" for
+  // "kernel.tuning.burst").
+  const auto section_of = [](const std::string& key) {
+    const auto dot = key.rfind('.');
+    return dot == std::string::npos ? std::string() : key.substr(0, dot);
+  };
   for (const auto& e : impl_->effective) {
-    const auto dot = e.key.find('.');
-    if (dot == std::string::npos) {
+    const std::string s = section_of(e.key);
+    if (s.empty()) {
       out += line(e, e.key);
       continue;
     }
-    const std::string s = e.key.substr(0, dot);
     if (std::find(sections.begin(), sections.end(), s) == sections.end()) sections.push_back(s);
   }
   for (const auto& s : sections) {
     out += (out.empty() ? "[" : "\n[") + s + "]\n";
     for (const auto& e : impl_->effective)
-      if (e.key.size() > s.size() + 1 && e.key.compare(0, s.size() + 1, s + ".") == 0)
-        out += line(e, std::string_view(e.key).substr(s.size() + 1));
+      if (section_of(e.key) == s) out += line(e, std::string_view(e.key).substr(s.size() + 1));
   }
   return out;
 }
@@ -519,6 +544,29 @@ Enum read_enum(Config& c, std::string_view key, Enum def, std::initializer_list<
   for (Enum v : values)
     if (to_string(v) == word) return v;
   return def;  // unreachable: get_string accepts only the names
+}
+
+// [kernel.tuning]: what each constant is for is in uavwarp/tuning.hpp.
+void read_tuning(Config& c, Tuning& t) {
+  const auto count = [&](std::string_view key, unsigned def, std::int64_t lo, std::int64_t hi) {
+    return static_cast<unsigned>(c.get_int(key, def, lo, hi));
+  };
+  t.burst = count("kernel.tuning.burst", t.burst, 1, 1 << 20);
+  t.batch = count("kernel.tuning.batch", t.batch, 1, 1 << 20);
+  t.flush_every = count("kernel.tuning.flush_every", t.flush_every, 1, 1 << 30);
+  t.hint_every = static_cast<unsigned>(
+      c.get_power_of_two("kernel.tuning.hint_every", t.hint_every, 1, 1 << 20));
+  t.ring_slots = static_cast<unsigned>(
+      c.get_power_of_two("kernel.tuning.ring_slots", t.ring_slots, 2, 1 << 24));
+  t.spin = count("kernel.tuning.spin", t.spin, 0, 1 << 30);
+  t.barrier_spin = count("kernel.tuning.barrier_spin", t.barrier_spin, 0, 1 << 30);
+  t.lead_decrease = c.get_double("kernel.tuning.lead_decrease", t.lead_decrease, kPositive, 1.0);
+  t.lead_increase = c.get_double("kernel.tuning.lead_increase", t.lead_increase, 0.0, 64.0);
+  t.lead_min = c.get_double("kernel.tuning.lead_min", t.lead_min, kPositive, 1.0);
+  t.lead_max = c.get_double("kernel.tuning.lead_max", t.lead_max, 1.0, 1e6);
+  t.balance_rounds = count("kernel.tuning.balance_rounds", t.balance_rounds, 1, 1 << 30);
+  t.balance_threshold =
+      c.get_double("kernel.tuning.balance_threshold", t.balance_threshold, 0.0, 1.0);
 }
 
 }  // namespace
@@ -545,6 +593,7 @@ RunOptions read_run_options(Config& c) {
       static_cast<unsigned>(c.get_int("kernel.gvt_interval", o.gvt_interval, 1, 1 << 30));
   o.balance = c.get_bool("kernel.balance", o.balance);
   o.safe_horizon = c.get_bool("kernel.safe_horizon", o.safe_horizon);
+  read_tuning(c, o.tuning);
   return o;
 }
 

@@ -69,7 +69,11 @@ class LockstepWorker final : public Engine {
 
 struct LockstepShared {
   LockstepShared(Setup& s, CommitSink& k)
-      : setup(s), sink(k), fp(s.actors.size()), barrier(s.threads), per_lp(s.lps) {}
+      : setup(s),
+        sink(k),
+        fp(s.actors.size()),
+        barrier(s.threads, s.options.tuning.barrier_spin),
+        per_lp(s.lps) {}
   Setup& setup;
   CommitSink& sink;
   Fingerprint fp;

@@ -17,11 +17,11 @@ namespace uavwarp::detail {
 
 class SpinBarrier {
  public:
-  explicit SpinBarrier(unsigned parties)
+  // spin: pause spins before sleeping when every party has a core (Tuning::barrier_spin).
+  SpinBarrier(unsigned parties, unsigned spin)
       : parties_(parties),
         left_(parties),
-        spin_limit_(parties <= std::max(1u, std::thread::hardware_concurrency()) ? 1u << 14 : 64u) {
-  }
+        spin_limit_(parties <= std::max(1u, std::thread::hardware_concurrency()) ? spin : 64u) {}
 
   void arrive_and_wait() noexcept {
     const std::uint32_t phase = phase_.load(std::memory_order_acquire);

@@ -40,6 +40,9 @@ class Config {
   // the effective value for listing(). Wrong type or out-of-range: ConfigError with file:line.
   std::int64_t get_int(std::string_view key, std::int64_t def, std::int64_t lo, std::int64_t hi);
   double get_double(std::string_view key, double def, double lo, double hi);
+  // An integer in [lo, hi] that is a power of two.
+  std::int64_t get_power_of_two(std::string_view key, std::int64_t def, std::int64_t lo,
+                                std::int64_t hi);
   // A number in [lo, hi], or `word` (also when the key is absent, the default): nullopt.
   std::optional<double> get_double_or_word(std::string_view key, std::string_view word, double lo,
                                            double hi);

@@ -9,6 +9,7 @@
 
 #include "uavwarp/event.hpp"
 #include "uavwarp/model.hpp"
+#include "uavwarp/tuning.hpp"
 
 namespace uavwarp {
 
@@ -44,6 +45,8 @@ struct RunOptions {
   bool safe_horizon = true;
   // Tests: move one LP every migrate_every GVT rounds, whatever the load; 0 = never.
   unsigned migrate_every = 0;
+  // The machinery's constants ([kernel.tuning]): speed only, never results.
+  Tuning tuning;
   // Set from another thread to end the run early: run() then throws RunError ("stopped"). Checked
   // where the executors check their outputs (sequential: every 1024 events; lock-step: each
   // window; optimistic: each pass of the commit thread). Null: never.

@@ -5,8 +5,8 @@
 // lead, or idle at the end. On the 2-core development machine one core often ran at 70% of the
 // other's speed for hundreds of milliseconds, and each worker of a PHOLD reference run at 2
 // threads waited 7-10% of the time, in turns. So the worker completing a GVT round compares how
-// long each worker waited over the last kBalanceRounds rounds, and when one waited clearly more
-// than another twice in a row, moves one LP from the one that waited least to it.
+// long each worker waited over the last Tuning::balance_rounds rounds, and when one waited clearly
+// more than another twice in a row, moves one LP from the one that waited least to it.
 //
 // At most one LP moves at a time. The completing worker announces a move (fields, then round,
 // both release) before it publishes the round; the LP's worker lets it go after it has committed
@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "uavwarp/event.hpp"
+#include "uavwarp/tuning.hpp"
 
 namespace uavwarp::detail {
 
@@ -32,8 +33,6 @@ struct Lp;
 
 class LoadBalancer {
  public:
-  static constexpr std::uint64_t kBalanceRounds = 64;
-
   // What a worker reported at its latest cut.
   struct Load {
     std::uint64_t idle_ns;    // time spent waiting so far
@@ -47,10 +46,12 @@ class LoadBalancer {
   };
 
   // enabled: kernel.balance; forced_every: a move every that many rounds, round robin (tests).
-  LoadBalancer(unsigned workers, bool enabled, unsigned forced_every)
+  LoadBalancer(unsigned workers, bool enabled, unsigned forced_every, const Tuning& tuning)
       : workers_(workers),
         enabled_(enabled && workers > 1),
         forced_every_(workers > 1 ? forced_every : 0),
+        rounds_(tuning.balance_rounds),
+        threshold_(tuning.balance_threshold),
         idle_(workers),
         processed_(workers) {}
 
@@ -118,7 +119,7 @@ class LoadBalancer {
   template <class Elapsed, class LoadOf>
   bool worth_moving(std::uint64_t r, Elapsed&& elapsed, LoadOf&& load, unsigned& from,
                     unsigned& to) {
-    if (r < window_round_.load(std::memory_order_relaxed) + kBalanceRounds) return false;
+    if (r < window_round_.load(std::memory_order_relaxed) + rounds_) return false;
     const std::int64_t now = elapsed();
     const std::int64_t wall = now - window_ns_.load(std::memory_order_relaxed);
     window_round_.store(r, std::memory_order_relaxed);
@@ -146,7 +147,7 @@ class LoadBalancer {
     const double lp_events = static_cast<double>(from_events) / from_lps;
     const double shift = lp_events / rate_from + lp_events / rate_to;
     const std::int64_t candidate =
-        static_cast<double>(most - least) > std::max(shift, 0.1 * static_cast<double>(wall))
+        static_cast<double>(most - least) > std::max(shift, threshold_ * static_cast<double>(wall))
             ? std::int64_t{from} * workers_ + to
             : -1;
     if (candidate_.exchange(candidate, std::memory_order_relaxed) != candidate || candidate < 0)
@@ -158,6 +159,8 @@ class LoadBalancer {
   const unsigned workers_;
   const bool enabled_;
   const unsigned forced_every_;
+  const std::uint64_t rounds_;                       // the window, in GVT rounds
+  const double threshold_;                           // share of the window's wall time
   alignas(64) std::atomic<std::uint64_t> round_{0};  // 0: no move in flight
   std::atomic<LpId> lp_{0};
   std::atomic<unsigned> from_{0};

@@ -3,10 +3,10 @@
 // Why batches: every publish moves the ring's tail line and its last, partly written, slot line
 // to the other core and back (about 200 ns each way on the development machine). Published every
 // 32 events, a batch on the PHOLD reference load at 2 threads held 4 messages and cost about two
-// such transfers per four messages. kFlushMessages (32) fill four slot lines; the worker's own
-// bound (a flush every 256 events, at every cut, after a rollback and whenever it waits) keeps a
-// sparse destination's messages from waiting long, since waiting raises the chance that they
-// arrive as stragglers.
+// such transfers per four messages. A batch of Tuning::batch (32) fills four slot lines; the
+// worker's own bound (a flush every Tuning::flush_every events, at every cut, after a rollback
+// and whenever it waits) keeps a sparse destination's messages from waiting long, since waiting
+// raises the chance that they arrive as stragglers.
 #pragma once
 
 #include <cstddef>
@@ -19,16 +19,15 @@ namespace uavwarp::detail {
 
 class Outboxes {
  public:
-  static constexpr std::size_t kFlushMessages = 32;  // per destination
-
-  Outboxes(Transport& transport, unsigned self, unsigned workers)
-      : transport_(transport), self_(self), boxes_(workers) {}
+  // batch: messages to one destination that make a batch.
+  Outboxes(Transport& transport, unsigned self, unsigned workers, std::size_t batch)
+      : transport_(transport), self_(self), batch_(batch), boxes_(workers) {}
 
   // Queues e for worker `to`; true when `to` has a full batch waiting (time to flush it).
   bool add(unsigned to, Event* e) {
     Box& b = boxes_[to];
     b.events.push_back(e);
-    return b.events.size() - b.head >= kFlushMessages;
+    return b.events.size() - b.head >= batch_;
   }
 
   // Hands what waits for `to` to the transport; what it cannot take yet stays, in order.
@@ -69,6 +68,7 @@ class Outboxes {
   };
   Transport& transport_;
   unsigned self_;
+  std::size_t batch_;
   std::vector<Box> boxes_;
 };
 

@@ -15,10 +15,12 @@ namespace uavwarp::detail {
 
 class RingTransport final : public Transport {
  public:
-  explicit RingTransport(unsigned workers) : n_(workers), rings_(std::size_t{workers} * workers) {
+  // slots: each ring's capacity, a power of two.
+  RingTransport(unsigned workers, std::size_t slots)
+      : n_(workers), rings_(std::size_t{workers} * workers) {
     for (unsigned from = 0; from < n_; ++from)
       for (unsigned to = 0; to < n_; ++to)
-        if (from != to) rings_[index(from, to)] = std::make_unique<SpscRing>();
+        if (from != to) rings_[index(from, to)] = std::make_unique<SpscRing>(slots);
   }
 
   std::size_t send(unsigned from, unsigned to, std::span<Event* const> batch) override {

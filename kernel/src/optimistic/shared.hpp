@@ -53,9 +53,9 @@ struct Shared {
       : setup(s),
         slots(s.threads),
         fp(s.actors.size()),
-        transport(s.threads),
+        transport(s.threads, s.options.tuning.ring_slots),
         rounds(s.threads),
-        balancer(s.threads, s.options.balance, s.options.migrate_every),
+        balancer(s.threads, s.options.balance, s.options.migrate_every, s.options.tuning),
         throttle(s.options.memory_mb) {}
 
   Setup& setup;

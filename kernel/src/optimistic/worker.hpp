@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <memory>
@@ -58,8 +59,9 @@ class Worker final : public Engine {
         ctx_(*this, static_cast<ActorId>(sh.setup.actors.size())),
         pool_(&sh.depot, /*prefetch_next=*/true),
         heap_(sh.setup.model.lookahead()),
-        outbox_(sh.transport, id, sh.setup.threads),
-        gvt_member_(sh.rounds.report(id)) {
+        outbox_(sh.transport, id, sh.setup.threads, sh.setup.options.tuning.batch),
+        gvt_member_(sh.rounds.report(id)),
+        lead_(sh.setup.options.tuning) {
     const auto& o = setup_.options;
     end_ = o.end_time;
     window_ = o.window;
@@ -71,13 +73,16 @@ class Worker final : public Engine {
     bounded_ = window_ > 0 || adaptive_;
     message_log_ = setup_.message_log;
     safe_horizon_ = o.safe_horizon && lookahead_ > 0;
+    burst_ = o.tuning.burst;
+    flush_every_ = o.tuning.flush_every;
+    hint_mask_ = o.tuning.hint_every - 1;
     // With a core per worker, a waiting worker spins (about a millisecond) before it yields: on
     // paper.toml at 2 threads the workers wait for each other at every half slice, tens of
     // microseconds each time, and a yield there (a system call, slow under this VM's
     // hypervisor) took 16% of the samples and raised the idle time by a third. With more workers
     // than cores, spinning would hold a core another worker needs: yield early as before.
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-    spin_limit_ = sh.setup.threads <= cores ? 4096 : 64;
+    spin_limit_ = sh.setup.threads <= cores ? std::max(1u, o.tuning.spin) : 64;
   }
 
   void add_lp(Lp* lp) {
@@ -159,7 +164,7 @@ class Worker final : public Engine {
       // events later changes nothing but how much may roll back. A deferred event (a local
       // straggler or an anti-message) ends the burst: it is handled in drain().
       unsigned n = 1;
-      while (n < kBurst && deferred_.empty() && step()) ++n;
+      while (n < burst_ && deferred_.empty() && step()) ++n;
       since_flush_ += n;
       if (since_flush_ >= flush_every_) flush_sends();
     }
@@ -169,10 +174,10 @@ class Worker final : public Engine {
 
   // Executes the next allowed event, if any.
   bool step() {
-    if (adaptive_ && (++hint_count_ & (kHintEvery - 1)) == 0) refresh_hints();
+    if (adaptive_ && (++hint_count_ & hint_mask_) == 0) refresh_hints();
     Event* e = next_event();
     if (e == nullptr) return false;
-    // The first event past GVT: say so at once, not up to kHintEvery events later, since a worker
+    // The first event past GVT: say so at once, not up to a hint period later, since a worker
     // held by the window waits for GVT and starts its round on this hint (round_could_advance).
     // Only with a window, where workers wait for GVT at every slice; unbounded (PHOLD) they
     // rarely wait for it, and the hint, which also steers the adaptive lead, stays as it was.
@@ -184,7 +189,7 @@ class Worker final : public Engine {
   }
 
   // Messages to other workers wait in the outboxes and go out as one batch per destination when
-  // Outboxes::kFlushMessages wait for it or flush_every_ events have run, and at once after a
+  // Tuning::batch wait for it or flush_every_ events have run, and at once after a
   // rollback (anti-messages), at a GVT cut and whenever this worker waits. 1 sends every message
   // at once (the step-by-step tests).
   void set_flush_every(unsigned n) { flush_every_ = std::max(1u, n); }
@@ -251,15 +256,14 @@ class Worker final : public Engine {
     return true;
   }
 
-  // Publishes where this worker is and reads where the slowest one is, every kHintEvery events
-  // and whenever it waits: the hint only steers optimism, correctness never depends on it.
+  // Publishes where this worker is and reads where the slowest one is, every Tuning::hint_every
+  // events and whenever it waits: the hint only steers optimism, correctness never depends on it.
   //
   // Why every 256 events: each publish and each read of another worker's hint is a cache-line
   // transfer between the cores once the other side has touched the line (about 200 ns here). At
   // every 32 events that was a few percent of a PHOLD event: interleaved A/B runs of the
   // reference load at 2 threads ran 1% faster at 256 on a quiet machine and 6-9% in slow phases,
   // and 128 and 1024 were no faster than 256.
-  static constexpr unsigned kHintEvery = 256;
   void publish_hint(double mine) {
     if (mine != published_hint_) {  // a waiting worker calls this in a loop: dirty the line once
       published_hint_ = mine;
@@ -274,7 +278,7 @@ class Worker final : public Engine {
   }
 
   // A round moves GVT past gvt_ only once every worker is past it. The hints say where each one is
-  // (at most kHintEvery events late); without them (no adaptive window) any round might. In a
+  // (at most a hint period late); without them (no adaptive window) any round might. In a
   // time-stepped model the workers spend most of a slice at its time, and 78% of the rounds of
   // large.toml to 400 s at 2 threads found GVT where it was, each costing the busy worker a cut
   // and a fossil collection.
@@ -330,7 +334,21 @@ class Worker final : public Engine {
   // A kernel invariant does not hold: stop the run, naming it, the worker, the LP (-1: none) and
   // the times. Counted in gvt_violations too, for the tests that read the statistics.
   [[gnu::cold, gnu::noinline]] void broken(const char* what, std::int64_t lp, double time,
-                                           double previous_gvt = -kInf);
+                                           double previous_gvt = -kInf) {
+    ++gvt_violations_;
+    char buf[320];
+    if (lp >= 0)
+      std::snprintf(buf, sizeof buf,
+                    "internal error: kernel invariant broken: %s (worker %u, LP %lld, event time "
+                    "%.17g, GVT %.17g)",
+                    what, id_, static_cast<long long>(lp), time, gvt_);
+    else
+      std::snprintf(buf, sizeof buf,
+                    "internal error: kernel invariant broken: %s (worker %u, new GVT %.17g, "
+                    "previous GVT %.17g)",
+                    what, id_, time, previous_gvt);
+    sh_.fail_internal(buf);
+  }
 
   // Delivery (worker_delivery.hpp).
   template <class F>
@@ -407,7 +425,8 @@ class Worker final : public Engine {
   std::size_t lazy_cancelled_ = 0;  // cancellations since the last purge
   unsigned flush_every_ = 256;
   static constexpr std::size_t kReceiveBatch = 32;
-  static constexpr unsigned kBurst = 8;  // events per look at the inbox and GVT (run())
+  unsigned burst_ = 8;        // events per look at the inbox and GVT (run())
+  unsigned hint_mask_ = 255;  // hint period - 1
   unsigned since_flush_ = 0;
   bool rolled_back_since_flush_ = false;
 

@@ -1,10 +1,8 @@
 // The worker's execution: running an event (safe ones without state saving, committed as soon
 // as they run when nothing before them is pending commit), rolling an LP back (anti-messages,
-// state restored from the checkpoint, coast forward) and a broken invariant's stop. Part of
+// state restored from the checkpoint, coast forward). Part of
 // worker.hpp, included only by it.
 #pragma once
-
-#include <cstdio>
 
 namespace uavwarp::detail::optimistic {
 
@@ -172,22 +170,6 @@ inline void Worker::send_anti(Event* twin) {
   a->flags_ = Event::kAnti;
   ++anti_messages_;
   route(a);
-}
-
-inline void Worker::broken(const char* what, std::int64_t lp, double time, double previous_gvt) {
-  ++gvt_violations_;
-  char buf[320];
-  if (lp >= 0)
-    std::snprintf(buf, sizeof buf,
-                  "internal error: kernel invariant broken: %s (worker %u, LP %lld, event time "
-                  "%.17g, GVT %.17g)",
-                  what, id_, static_cast<long long>(lp), time, gvt_);
-  else
-    std::snprintf(buf, sizeof buf,
-                  "internal error: kernel invariant broken: %s (worker %u, new GVT %.17g, "
-                  "previous GVT %.17g)",
-                  what, id_, time, previous_gvt);
-  sh_.fail_internal(buf);
 }
 
 }  // namespace uavwarp::detail::optimistic
