@@ -1,7 +1,7 @@
 // What the concurrency primitives cost: the inter-worker inbox (an SPSC ring per worker pair,
 // batches of 32 as the workers send them) against a Boost.Fiber buffered channel, and the
 // lock-step barrier (Boost.Fiber) against std::barrier.
-// These figures back the choices written down in kernel/README.md.
+// These figures back the choices written down in docs/decisions.md ("Boost.Fiber").
 #include <benchmark/benchmark.h>
 
 #include <algorithm>

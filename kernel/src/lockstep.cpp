@@ -80,7 +80,7 @@ struct LockstepShared {
   EventPool::Depot depot;  // declared before workers: it outlives their pools
   // Boost.Fiber's barrier, tried first, parks the thread's fiber scheduler and costs a scheduler
   // time slice per window when the cores are shared (bench/bench_concurrency: see
-  // kernel/README.md); std::barrier, used next, sleeps on a futex after a few spins.
+  // docs/decisions.md); std::barrier, used next, sleeps on a futex after a few spins.
   SpinBarrier barrier;
   std::vector<std::unique_ptr<LockstepWorker>> workers;
   std::vector<const RecordBatch*> batches;  // the workers' records_, for the merge

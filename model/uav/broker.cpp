@@ -34,48 +34,35 @@ namespace {
 
 class CellOutputs final : public DeliverOutputs {
  public:
-  CellOutputs(Context& ctx, const Scenario& sc, SendCounters& sent)
-      : ctx_(ctx), sc_(sc), sent_(sent) {}
+  explicit CellOutputs(CellSender s) : s_(s) {}
   void deliver(std::uint32_t uav, const RadioPayload& p) override {
-    counted_send(ctx_, sent_, sc_.layout.uav(uav), sc_.dt(), RadioDeliver{p});
+    s_.send(s_.scenario().layout.uav(uav), RadioDeliver{p});
   }
 
  private:
-  Context& ctx_;
-  const Scenario& sc_;
-  SendCounters& sent_;
+  CellSender s_;
 };
 
 }  // namespace
 
-void BrokerCellActor::init(Context& ctx) {
-  counted_send(ctx, state.sent, ctx.self(), 1.5 * sc_.dt(), Flush{});
-}
-
-void BrokerCellActor::on_event(Context& ctx, const Event& ev) {
+bool BrokerCell::take(const Event& ev, State& state) {
   switch (ev.type()) {
     case kBrokerRegisterMsg:
       state.homes.push_back(ev.as<BrokerRegistration>());
-      break;
+      return true;
     case kRadioSendMsg:
       state.requests.push_back(ev.as<RadioSend>());
-      break;
-    case kFlushMsg: {
-      if (state.stopped) break;
-      CellOutputs out(ctx, sc_, state.sent);
-      deliver(state.homes, state.requests, sc_.p.broker.radio_range, scratch_, out);
-      state.homes.clear();
-      state.requests.clear();
-      counted_send(ctx, state.sent, ctx.self(), sc_.dt(), Flush{});
-      break;
-    }
-    case kMissionCompleteMsg:
-      state.stopped = true;
-      break;
+      return true;
     default:
-      ctx.fail("broker cell " + std::to_string(cell_) + ": unexpected message type " +
-               std::to_string(ev.type()));
+      return false;
   }
+}
+
+void BrokerCell::flush(Context& ctx, State& state) {
+  CellOutputs out(CellSender(ctx, sc_, state.sent));
+  deliver(state.homes, state.requests, sc_.p.broker.radio_range, scratch_, out);
+  state.homes.clear();
+  state.requests.clear();
 }
 
 }  // namespace uavwarp::uav

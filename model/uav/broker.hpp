@@ -14,6 +14,7 @@
 #include "uav/grid.hpp"
 #include "uav/messages.hpp"
 #include "uav/pod_archive.hpp"
+#include "uav/regional_cell.hpp"
 #include "uav/scenario.hpp"
 #include "uavwarp/actor.hpp"
 
@@ -58,16 +59,19 @@ class DeliverOutputs {
 void deliver(std::vector<BrokerRegistration>& homes, std::vector<RadioSend>& requests,
              double radio_range, DeliverScratch& scratch, DeliverOutputs& out);
 
-class BrokerCellActor final : public Actor<BrokerCellState> {
+// The Active Broker's side of a regional cell (regional_cell.hpp).
+class BrokerCell {
  public:
-  BrokerCellActor(const Scenario& sc, std::uint32_t cell) : sc_(sc), cell_(cell) {}
-  void init(Context& ctx) override;
-  void on_event(Context& ctx, const Event& ev) override;
+  using State = BrokerCellState;
+  static constexpr const char* kName = "broker";
+  BrokerCell(const Scenario& sc, std::uint32_t) : sc_(sc) {}
+  bool take(const Event& ev, State& state);
+  void flush(Context& ctx, State& state);
 
  private:
   const Scenario& sc_;
-  std::uint32_t cell_;
   DeliverScratch scratch_;
 };
+using BrokerCellActor = RegionalCellActor<BrokerCell>;
 
 }  // namespace uavwarp::uav

@@ -130,62 +130,44 @@ namespace {
 
 class CellOutputs final : public SenseOutputs {
  public:
-  CellOutputs(Context& ctx, const Scenario& sc, SendCounters& sent)
-      : ctx_(ctx), sc_(sc), sent_(sent) {}
+  explicit CellOutputs(CellSender s) : s_(s) {}
   void report(std::uint32_t uav, const SensorReport& r) override {
-    counted_send(ctx_, sent_, sc_.layout.uav(uav), sc_.dt(), r);
+    s_.send(s_.scenario().layout.uav(uav), r);
   }
   void target(std::uint32_t target, const TargetUpdate& u) override {
-    counted_send(ctx_, sent_, sc_.layout.target(target), sc_.dt(), u);
+    s_.send(s_.scenario().layout.target(target), u);
   }
-  void collision(const CollisionRecord& c) override { ctx_.emit(kCollisionChannel, c); }
+  void collision(const CollisionRecord& c) override { s_.context().emit(kCollisionChannel, c); }
 
  private:
-  Context& ctx_;
-  const Scenario& sc_;
-  SendCounters& sent_;
+  CellSender s_;
 };
 
 }  // namespace
 
-void SensorCellActor::init(Context& ctx) {
-  counted_send(ctx, state.sent, ctx.self(), 1.5 * sc_.dt(), Flush{});
+bool SensorCell::take(const Event& ev, State& state) {
+  if (ev.type() != kSensorRegisterMsg) return false;
+  const Registration& r = ev.as<Registration>();
+  if (!(r.flags & Registration::kPersistent)) {
+    state.current.push_back(r);
+    return true;
+  }
+  auto& p = state.persistent;
+  auto it =
+      std::lower_bound(p.begin(), p.end(), r, [](const Registration& a, const Registration& b) {
+        return a.kind != b.kind ? a.kind < b.kind : a.id < b.id;
+      });
+  if (it != p.end() && it->kind == r.kind && it->id == r.id)
+    *it = r;
+  else
+    p.insert(it, r);
+  return true;
 }
 
-void SensorCellActor::on_event(Context& ctx, const Event& ev) {
-  switch (ev.type()) {
-    case kSensorRegisterMsg: {
-      const Registration& r = ev.as<Registration>();
-      if (!(r.flags & Registration::kPersistent)) {
-        state.current.push_back(r);
-        break;
-      }
-      auto& p = state.persistent;
-      auto it =
-          std::lower_bound(p.begin(), p.end(), r, [](const Registration& a, const Registration& b) {
-            return a.kind != b.kind ? a.kind < b.kind : a.id < b.id;
-          });
-      if (it != p.end() && it->kind == r.kind && it->id == r.id)
-        *it = r;
-      else
-        p.insert(it, r);
-      break;
-    }
-    case kFlushMsg: {
-      if (state.stopped) break;
-      CellOutputs out(ctx, sc_, state.sent);
-      sense(sc_, state.persistent, state.current, ctx.now() - 1.5 * sc_.dt(), scratch_, out);
-      state.current.clear();
-      counted_send(ctx, state.sent, ctx.self(), sc_.dt(), Flush{});
-      break;
-    }
-    case kMissionCompleteMsg:
-      state.stopped = true;
-      break;
-    default:
-      ctx.fail("sensor cell " + std::to_string(cell_) + ": unexpected message type " +
-               std::to_string(ev.type()));
-  }
+void SensorCell::flush(Context& ctx, State& state) {
+  CellOutputs out(CellSender(ctx, sc_, state.sent));
+  sense(sc_, state.persistent, state.current, ctx.now() - 1.5 * sc_.dt(), scratch_, out);
+  state.current.clear();
 }
 
 }  // namespace uavwarp::uav

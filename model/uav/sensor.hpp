@@ -16,6 +16,7 @@
 #include "uav/messages.hpp"
 #include "uav/pod_archive.hpp"
 #include "uav/records.hpp"
+#include "uav/regional_cell.hpp"
 #include "uav/scenario.hpp"
 #include "uavwarp/actor.hpp"
 
@@ -72,16 +73,19 @@ void sense(const Scenario& sc, std::span<const Registration> persistent,
            std::span<const Registration> current, double obs_time, SenseScratch& scratch,
            SenseOutputs& out);
 
-class SensorCellActor final : public Actor<SensorCellState> {
+// The Sensor Simulator's side of a regional cell (regional_cell.hpp).
+class SensorCell {
  public:
-  SensorCellActor(const Scenario& sc, std::uint32_t cell) : sc_(sc), cell_(cell) {}
-  void init(Context& ctx) override;
-  void on_event(Context& ctx, const Event& ev) override;
+  using State = SensorCellState;
+  static constexpr const char* kName = "sensor";
+  SensorCell(const Scenario& sc, std::uint32_t) : sc_(sc) {}
+  bool take(const Event& ev, State& state);
+  void flush(Context& ctx, State& state);
 
  private:
   const Scenario& sc_;
-  std::uint32_t cell_;
   SenseScratch scratch_;
 };
+using SensorCellActor = RegionalCellActor<SensorCell>;
 
 }  // namespace uavwarp::uav
