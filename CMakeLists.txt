@@ -33,6 +33,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED COMPONENTS fiber context)
 find_package(cereal REQUIRED)
 find_package(toml11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 add_subdirectory(kernel)
 add_subdirectory(model)

@@ -13,4 +13,4 @@ target_include_directories(uavwarp_kernel
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(uavwarp_kernel
   PUBLIC cereal::cereal Threads::Threads
-  PRIVATE toml11::toml11)
+  PRIVATE toml11::toml11 nlohmann_json::nlohmann_json)

@@ -26,4 +26,4 @@ add_library(uavwarp_model
 )
 add_library(uavwarp::model ALIAS uavwarp_model)
 target_include_directories(uavwarp_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(uavwarp_model PUBLIC uavwarp::kernel Eigen3::Eigen)
+target_link_libraries(uavwarp_model PUBLIC uavwarp::kernel Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)

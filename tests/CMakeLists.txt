@@ -1,6 +1,5 @@
 # Every tests/test_*.cpp joins one GoogleTest binary; CTest sees each test case.
 find_package(GTest REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
 include(GoogleTest)
 file(GLOB UAVWARP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(uavwarp_tests ${UAVWARP_TEST_SOURCES})

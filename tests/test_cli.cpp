@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <toml.hpp>
@@ -159,11 +161,57 @@ TEST_F(CliTest, UnknownModel) {
 }
 
 TEST_F(CliTest, HelpExitsZero) {
-  for (auto args : {std::vector<std::string>{"--help"}, {"help"}, {"run", "--help"}}) {
+  for (auto args : {std::vector<std::string>{"--help"}, {"help"}}) {
     const Result r = run(args);
     EXPECT_EQ(r.code, 0) << args[0];
-    EXPECT_NE(r.out.find("uavwarp run CONFIG"), std::string::npos) << r.out;
-    EXPECT_NE(r.out.find("--stats-json"), std::string::npos) << r.out;
+    for (const char* sub : {"uavwarp run CONFIG", "uavwarp validate", "uavwarp sweep",
+                            "uavwarp compare", "uavwarp view", "'uavwarp run --help'"})
+      EXPECT_NE(r.out.find(sub), std::string::npos) << sub << "\n" << r.out;
+  }
+  // Each subcommand's own help: its usage line and every option it takes.
+  const std::map<std::string, std::vector<std::string>> own = {
+      {"run",
+       {"uavwarp run [OPTIONS] CONFIG", "--mode", "--threads", "--lps", "--seed", "--memory-mb",
+        "--set", "--out", "--stats-json", "--profile", "--message-log", "--quiet", "exit status"}},
+      {"validate", {"uavwarp validate [OPTIONS] CONFIG", "--set", "--mode"}},
+      {"sweep", {"uavwarp sweep [OPTIONS] SWEEP.toml", "--jobs", "--out", "--quiet"}},
+      {"compare",
+       {"uavwarp compare [OPTIONS] CONFIG", "--threads", "--lps", "--reps", "--out", "--set"}},
+      {"view", {"uavwarp view [OPTIONS] OUTDIR", "--port", "--profile", "--assets"}}};
+  for (const auto& [sub, needles] : own) {
+    for (const char* flag : {"--help", "-h"}) {
+      const Result r = run({sub, flag});
+      EXPECT_EQ(r.code, 0) << sub << " " << flag << ": " << r.err;
+      EXPECT_EQ(r.err, "") << sub;
+      for (const auto& n : needles)
+        EXPECT_NE(r.out.find(n), std::string::npos) << n << "\n" << r.out;
+    }
+  }
+}
+
+// Every subcommand words the common mistakes alike, naming the flag, with exit status 2.
+TEST_F(CliTest, EverySubcommandNamesTheBadFlag) {
+  struct Case {
+    std::vector<std::string> args;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {{"validate", p("tiny.toml"), "--bogus"},
+       "uavwarp: error: unknown option '--bogus' (see 'uavwarp validate --help')"},
+      {{"run", p("tiny.toml"), "--out"}, "option '--out' needs a value"},
+      {{"run", p("tiny.toml"), "--stats-json", ""}, "option '--stats-json' needs a non-empty path"},
+      {{"sweep"}, "uavwarp sweep: error: missing SWEEP.toml (see 'uavwarp sweep --help')"},
+      {{"sweep", p("s.toml"), "--jobs", "many"}, "--jobs"},
+      {{"sweep", p("s.toml"), "--bogus"}, "unknown option '--bogus' (see 'uavwarp sweep --help')"},
+      {{"view"}, "uavwarp view: missing OUTDIR (see 'uavwarp view --help')"},
+      {{"view", p("."), "--port", "70000"}, "--port"},
+      {{"view", p("."), "a", "b"}, "unexpected argument 'a'"},
+  };
+  for (const Case& c : cases) {
+    const Result r = run(c.args);
+    EXPECT_EQ(r.code, 2) << c.args[0] << ": " << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << c.message << "\n" << r.err;
+    EXPECT_EQ(r.out, "");
   }
 }
 
@@ -213,7 +261,7 @@ TEST_F(CliTest, TinyRunWritesStats) {
   EXPECT_EQ(json_value(json, "model"), "phold");
   EXPECT_EQ(json_value(json, "mode"), "sequential");
   EXPECT_EQ(json_value(json, "actors"), "64");
-  EXPECT_EQ(json_value(json, "end_time"), "20");
+  EXPECT_EQ(std::stod(json_value(json, "end_time")), 20.0);
   EXPECT_GT(std::stoull(json_value(json, "events_committed")), 64u);
   EXPECT_EQ(json_value(json, "fingerprint").size(), 16u);
   EXPECT_EQ(read_file(path("out/nested/stats.json")), json);
@@ -278,7 +326,7 @@ TEST_F(CliTest, StatsJsonHasStatusIdleTimesAndTheTwinsTime) {
   const std::string list = opt.substr(idle, opt.find(']', idle) - idle);
   EXPECT_EQ(std::count(list.begin(), list.end(), ','), 1) << "one figure per worker: " << list;
   EXPECT_EQ(json_value(opt, "safe_horizon_violations"), "0");
-  EXPECT_EQ(json_value(opt, "twin_wall_seconds"), "0") << "PHOLD has no twin";
+  EXPECT_EQ(std::stod(json_value(opt, "twin_wall_seconds")), 0.0) << "PHOLD has no twin";
   const std::string small = std::string(UAVWARP_SOURCE_DIR) + "/configs/small.toml";
   const Result r =
       run({"run", small, "--quiet", "--stats-json", p("u.json"), "--set", "run.end_time=200"});
@@ -286,6 +334,25 @@ TEST_F(CliTest, StatsJsonHasStatusIdleTimesAndTheTwinsTime) {
   const std::string uav = read_file(path("u.json"));
   EXPECT_GT(std::stod(json_value(uav, "twin_wall_seconds")), 0.0) << uav;
   EXPECT_EQ(json_value(uav, "idle_seconds"), "[]") << "sequential: no workers to wait";
+}
+
+// One JSON writer: summary.json embeds stats.json and metrics.json as the kernel and the model
+// write them, and every file parses (the config listing, with its quotes, is a JSON string).
+TEST_F(CliTest, SummaryEmbedsTheStatsAndMetricsFilesUnchanged) {
+  const std::string small = std::string(UAVWARP_SOURCE_DIR) + "/configs/small.toml";
+  const Result r = run({"run", small, "--quiet", "--mode", "optimistic", "--threads", "2", "--out",
+                        p("u"), "--set", "run.end_time=200"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto parse = [&](const char* name) {
+    return nlohmann::json::parse(read_file(path("u") / name));
+  };
+  const auto summary = parse("summary.json");
+  EXPECT_EQ(summary.at("kernel"), parse("stats.json"));
+  EXPECT_EQ(summary.at("metrics"), parse("metrics.json"));
+  EXPECT_EQ(summary.at("fingerprint"), summary.at("kernel").at("fingerprint"));
+  const std::string listing = summary.at("config").get<std::string>();
+  EXPECT_NE(listing.find("model = \"uav\""), std::string::npos) << listing;
+  EXPECT_NE(listing.find("end_time = 200"), std::string::npos) << listing;
 }
 
 // The target-free twin runs beside a sequential main run when a core is free, and before a
@@ -319,11 +386,12 @@ TEST_F(CliTest, TheTwinGivesTheSameMntWhereverItRuns) {
 // kernel.window "auto" is the model's choice: one time slice for the UAV model (every event safe
 // but those before the first GVT round), unbounded for PHOLD; a number in the config or --set wins.
 TEST_F(CliTest, TheAutomaticWindowIsTheModelsAndAnExplicitOneWins) {
-  EXPECT_EQ(json_value(tiny_stats({"--mode", "optimistic", "--threads", "2"}), "window"), "0");
-  EXPECT_EQ(json_value(tiny_stats({"--mode", "optimistic", "--threads", "2", "--set",
-                                   "kernel.window=0.5"}),
-                       "window"),
-            "0.5");
+  EXPECT_EQ(std::stod(json_value(tiny_stats({"--mode", "optimistic", "--threads", "2"}), "window")),
+            0.0);
+  EXPECT_EQ(std::stod(json_value(tiny_stats({"--mode", "optimistic", "--threads", "2", "--set",
+                                             "kernel.window=0.5"}),
+                                 "window")),
+            0.5);
   const std::string small = std::string(UAVWARP_SOURCE_DIR) + "/configs/small.toml";
   for (const char* slice : {"1.0", "0.5"}) {
     SCOPED_TRACE(slice);

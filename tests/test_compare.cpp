@@ -188,7 +188,9 @@ TEST_F(CompareTest, FailedPlotIsAWarning) {
 TEST_F(CompareTest, Help) {
   const Result r = compare({"--help"});
   EXPECT_EQ(r.code, 0);
-  EXPECT_EQ(r.out.rfind("usage: uavwarp compare CONFIG", 0), 0u) << r.out;
+  EXPECT_NE(r.out.find("Usage: uavwarp compare [OPTIONS] CONFIG"), std::string::npos) << r.out;
+  for (const char* flag : {"--threads", "--lps", "--reps", "--out", "--set"})
+    EXPECT_NE(r.out.find(flag), std::string::npos) << flag << "\n" << r.out;
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 // checks cannot pass vacuously on a machine where real threads happen not to roll back.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <set>
 #include <string>
 
@@ -106,26 +108,28 @@ TEST(RollbackCauses, SequentialAndLockstepHaveNone) {
 TEST(RollbackCauses, StatsJsonListsThem) {
   RunStats s;
   s.rollback_causes = {{"ping", 5, 2}, {"type 9", 0, 1}};
-  const std::string j = uavwarp::stats_json(s);
-  EXPECT_NE(j.find("\"rollback_causes\": [\n    {\"type\": \"ping\", \"primary\": 5, "
-                   "\"secondary\": 2},\n    {\"type\": \"type 9\", \"primary\": 0, "
-                   "\"secondary\": 1}\n  ]\n}\n"),
-            std::string::npos)
-      << j;
+  const auto j = nlohmann::json::parse(uavwarp::stats_json(s));
+  EXPECT_EQ(j.at("rollback_causes"),
+            nlohmann::json::parse(R"([{"type": "ping", "primary": 5, "secondary": 2},
+                                      {"type": "type 9", "primary": 0, "secondary": 1}])"));
   s.rollback_causes.clear();
-  EXPECT_NE(uavwarp::stats_json(s).find("\"rollback_causes\": [\n  ]\n}\n"), std::string::npos);
+  EXPECT_EQ(nlohmann::json::parse(uavwarp::stats_json(s)).at("rollback_causes"),
+            nlohmann::json::array());
 }
 
-// Names come from the model: whatever they hold, the file stays valid JSON.
+// Names come from the model: whatever they hold, the file stays valid JSON and reads back as
+// the bytes written (bytes that are not UTF-8 read back as U+FFFD).
 TEST(RollbackCauses, StatsJsonEscapesTheNamesItWrites) {
   RunStats s;
-  s.model = "odd \"model\"";
-  s.rollback_causes = {{"a\"b\\c\nd\x01\x7f", 1, 0}};
-  const std::string j = uavwarp::stats_json(s);
-  EXPECT_NE(j.find("\"model\": \"odd \\\"model\\\"\","), std::string::npos) << j;
-  EXPECT_NE(j.find("{\"type\": \"a\\\"b\\\\c\\nd\\u0001\\u007f\", \"primary\": 1"),
-            std::string::npos)
-      << j;
+  s.model = "odd \"model\" \xc3\xa9";
+  const std::string odd = "a\"b\\c\nd\x01\x7f";
+  s.rollback_causes = {{odd, 1, 0}, {"bad \xff byte", 0, 1}};
+  const std::string text = uavwarp::stats_json(s);
+  ASSERT_TRUE(nlohmann::json::accept(text)) << text;
+  const auto j = nlohmann::json::parse(text);
+  EXPECT_EQ(j.at("model"), s.model);
+  EXPECT_EQ(j.at("rollback_causes").at(0).at("type"), odd);
+  EXPECT_EQ(j.at("rollback_causes").at(1).at("type"), "bad \xef\xbf\xbd byte");
 }
 
 // The UAV model's many message types: every rollback is still attributed, under the model's own

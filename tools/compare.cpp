@@ -36,6 +36,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
+
 #include "registry.hpp"
 #include "uav/uav_model.hpp"
 #include "uavwarp/config.hpp"
@@ -52,29 +54,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using uavwarp::Mode;
 
-constexpr const char* kUsage =
-    R"(usage: uavwarp compare CONFIG [--threads T] [--lps K1,K2,...] [--reps R] [--out DIR]
-                              [--set KEY=VALUE ...]
-  runs CONFIG sequentially, in lock-step and optimistically (lock-step and optimistic once per
-  K), R rounds of one repetition of each, every repetition in its own process; checks that every
-  fingerprint is the same, prints a table and writes DIR/compare.csv and DIR/compare.png
-
-options:
-  --threads T          worker threads of the parallel runs, 0 = all hardware threads (default 2)
-  --lps K1,K2,...      LP counts, one lock-step and one optimistic configuration each,
-                       0 = automatic (default 0)
-  --reps R             repetitions of every configuration, R >= 1 (default 3)
-  --out DIR            output directory, created if missing (default out/compare)
-  --set KEY=VALUE      a config override for every run (repeatable)
-  -h, --help           this help
-
-exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 a run failed or the
-fingerprints differ
-)";
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using uwcli::UsageError;
 
 // Ends the command with this exit status and message.
 struct Failure : std::runtime_error {
@@ -89,7 +69,6 @@ struct Args {
   unsigned reps = 3;
   std::string out = "out/compare";
   std::vector<std::string> sets;
-  bool help = false;
 };
 
 // A plain decimal count >= lo: no sign, space or suffix, which strtoul would let through.
@@ -116,46 +95,44 @@ std::vector<unsigned> parse_lps(const std::string& text) {
   return out;
 }
 
-Args parse(int argc, char** argv) {
+// argv[0] is "compare". Nothing after --help. The counts are read as text and checked here:
+// plain decimals only, which a numeric conversion would not insist on.
+std::optional<Args> parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    std::string flag = argv[i];
-    if (flag.size() < 2 || flag[0] != '-') {
-      if (!a.config.empty()) throw UsageError("unexpected argument '" + flag + "'");
-      a.config = flag;
-      continue;
-    }
-    std::optional<std::string> value;
-    if (const auto eq = flag.find('='); eq != std::string::npos && flag.rfind("--", 0) == 0) {
-      value = flag.substr(eq + 1);
-      flag.resize(eq);
-    }
-    if (flag == "--help" || flag == "-h") {
-      if (value) throw UsageError("option '" + flag + "' takes no value");
-      a.help = true;
-      continue;
-    }
-    if (flag != "--threads" && flag != "--lps" && flag != "--reps" && flag != "--out" &&
-        flag != "--set")
-      throw UsageError("unknown option '" + flag + "'");
-    if (!value) {
-      if (i + 1 >= argc) throw UsageError("option '" + flag + "' needs a value");
-      value = argv[++i];
-    }
-    if (flag == "--threads")
-      a.threads = parse_count(flag, *value, 0);
-    else if (flag == "--lps")
-      a.lps = parse_lps(*value);
-    else if (flag == "--reps")
-      a.reps = parse_count(flag, *value, 1);
-    else if (flag == "--out" && value->empty())
-      throw UsageError("option '--out' needs a non-empty path");
-    else if (flag == "--out")
-      a.out = *value;
-    else
-      a.sets.push_back(*value);
+  std::string threads, lps, reps;
+  CLI::App app(
+      "Run CONFIG sequentially, in lock-step and optimistically (lock-step and optimistic once "
+      "per K), R rounds of one repetition of each, every repetition in its own process; check "
+      "that every fingerprint is the same, print a table and write DIR/compare.csv and "
+      "DIR/compare.png.",
+      "uavwarp compare");
+  app.footer(
+      "exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 a run failed or the "
+      "fingerprints differ");
+  app.add_option("CONFIG", a.config, "the scenario's TOML file")->required();
+  app.add_option("--threads", threads,
+                 "worker threads of the parallel runs, 0 = all hardware threads (default 2)")
+      ->type_name("T");
+  app.add_option("--lps", lps,
+                 "LP counts, one lock-step and one optimistic configuration each, 0 = automatic "
+                 "(default 0)")
+      ->type_name("K1,K2,...");
+  app.add_option("--reps", reps, "repetitions of every configuration, R >= 1 (default 3)")
+      ->type_name("R");
+  app.add_option("--out", a.out, "output directory, created if missing (default out/compare)")
+      ->type_name("DIR");
+  app.add_option("--set", a.sets, "a config override for every run (repeatable)")
+      ->type_name("KEY=VALUE")
+      ->allow_extra_args(false);
+  if (uwcli::parse(app, argc, argv)) return std::nullopt;
+  try {
+    if (app.count("--threads") != 0) a.threads = parse_count("--threads", threads, 0);
+    if (app.count("--lps") != 0) a.lps = parse_lps(lps);
+    if (app.count("--reps") != 0) a.reps = parse_count("--reps", reps, 1);
+  } catch (const UsageError& e) {
+    throw UsageError(e.what() + uwcli::see_help(app));
   }
-  if (!a.help && a.config.empty()) throw UsageError("missing CONFIG");
+  if (app.count("--out") != 0) uwcli::require_path(a.out, "--out", app);
   return a;
 }
 
@@ -580,14 +557,11 @@ int compare_main(int argc, char** argv) {
     return status;
   };
   try {
-    const Args a = parse(argc, argv);
-    if (a.help) {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    return compare(a);
+    const auto a = parse(argc, argv);
+    if (!a) return 0;
+    return compare(*a);
   } catch (const UsageError& e) {
-    return fail(2, (std::string(e.what()) + " (see 'uavwarp compare --help')").c_str());
+    return fail(2, e.what());
   } catch (const Failure& e) {
     return fail(e.status, e.what());
   } catch (const uavwarp::OutputError& e) {

@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 
 # Why each package is here: README.md, "Dependencies".
 PACKAGES=(cmake ninja-build g++ pkg-config libeigen3-dev libboost-fiber-dev libboost-context-dev
-  libcereal-dev libbenchmark-dev libgtest-dev libgmock-dev libtoml11-dev libcpp-httplib-dev
+  libcereal-dev libbenchmark-dev libgtest-dev libgmock-dev libtoml11-dev libcpp-httplib-dev libcli11-dev
   nlohmann-json3-dev python3-matplotlib chromium fonts-liberation)
 
 deps() {

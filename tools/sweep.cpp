@@ -26,17 +26,20 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <thread>
 #include <toml.hpp>
 #include <vector>
 
+#include "cli.hpp"
 #include "registry.hpp"
 #include "uav/uav_model.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
+#include "uavwarp/string_literal.hpp"
 
 namespace {
 
@@ -46,13 +49,7 @@ using uavwarp::Config;
 using uavwarp::ConfigError;
 using TomlValue = toml::basic_value<toml::discard_comments, std::map, std::vector>;
 
-constexpr const char* kUsage =
-    "usage: uavwarp sweep SWEEP.toml [--jobs N] [--out DIR] [--quiet]\n"
-    "  runs the grid of UAV scenarios SWEEP.toml describes (see tools/sweep.cpp)\n";
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using uwcli::UsageError;
 
 // A TOML value as the text `Config::set` parses back.
 std::string render(const TomlValue& v) {
@@ -68,14 +65,8 @@ std::string render(const TomlValue& v) {
       if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
       return s;
     }
-    case toml::value_t::string: {
-      std::string s = "\"";
-      for (char c : v.as_string().str) {
-        if (c == '"' || c == '\\') s += '\\';
-        s += c;
-      }
-      return s + "\"";
-    }
+    case toml::value_t::string:
+      return uavwarp::string_literal(v.as_string().str);
     case toml::value_t::array: {
       std::string s = "[";
       for (const auto& x : v.as_array()) {
@@ -89,12 +80,20 @@ std::string render(const TomlValue& v) {
   }
 }
 
-// A value as a CSV cell: strings without their quotes.
+// A CSV field (RFC 4180): quoted, with quotes doubled, when it holds a comma, quote or newline.
+std::string csv_field(std::string_view raw) {
+  if (raw.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(raw);
+  std::string o = "\"";
+  for (char c : raw) o += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return o + "\"";
+}
+
+// A rendered grid value as a CSV cell: strings without their TOML quotes (a value the config
+// accepts is one of a key's names, so it holds nothing the literal had to escape).
 std::string cell(const std::string& rendered) {
   if (rendered.size() >= 2 && rendered.front() == '"')
-    return rendered.substr(1, rendered.size() - 2);
-  if (rendered.find(',') != std::string::npos) return "\"" + rendered + "\"";
-  return rendered;
+    return csv_field(std::string_view(rendered).substr(1, rendered.size() - 2));
+  return csv_field(rendered);
 }
 
 struct Sweep {
@@ -310,29 +309,22 @@ struct Args {
   bool quiet = false;
 };
 
-Args parse(int argc, char** argv) {
+// argv[0] is "sweep". Nothing after --help.
+std::optional<Args> parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string s = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw UsageError("option '" + s + "' needs a value");
-      return argv[++i];
-    };
-    if (s == "--help" || s == "-h") throw UsageError("");
-    if (s == "--quiet")
-      a.quiet = true;
-    else if (s == "--jobs")
-      a.jobs = std::stoi(value());
-    else if (s == "--out")
-      a.out = value();
-    else if (!s.empty() && s[0] == '-')
-      throw UsageError("unknown option '" + s + "'");
-    else if (a.file.empty())
-      a.file = s;
-    else
-      throw UsageError("unexpected argument '" + s + "'");
-  }
-  if (a.file.empty()) throw UsageError("missing SWEEP.toml");
+  CLI::App app(
+      "Run the grid of UAV scenarios SWEEP.toml describes: a [sweep] table (config, seeds, jobs, "
+      "out), a [grid] of values and a [set] of fixed overrides (see tools/sweep.cpp).",
+      "uavwarp sweep");
+  app.footer("exit status: 0 ok, 1 output error, 2 bad usage or sweep file, 3 a run failed");
+  app.add_option("SWEEP.toml", a.file, "the sweep file")->required();
+  app.add_option("--jobs", a.jobs, "runs at a time, 0 = one per hardware thread (sweep.jobs)")
+      ->type_name("N")
+      ->check(CLI::Range(0, 4096));
+  app.add_option("--out", a.out, "output directory (sweep.out)")->type_name("DIR");
+  app.add_flag("--quiet", a.quiet, "no progress line and no summary");
+  if (uwcli::parse(app, argc, argv)) return std::nullopt;
+  if (app.count("--out") != 0) uwcli::require_path(a.out, "--out", app);
   return a;
 }
 
@@ -432,7 +424,7 @@ int sweep(const Args& a) {
       else
         f += ",";
     append_format(f, ",%llu,%.3f,%s\n", static_cast<unsigned long long>(j.events), j.wall,
-                  j.ok ? "" : cell("\"" + j.error + "\"").c_str());
+                  j.ok ? "" : csv_field(j.error).c_str());
     failed += !j.ok;
   };
   for (const Job& j : twins) row(j);
@@ -489,11 +481,11 @@ int sweep(const Args& a) {
 
 int sweep_main(int argc, char** argv) {
   try {
-    return sweep(parse(argc, argv));
+    const auto a = parse(argc, argv);
+    return a ? sweep(*a) : 0;
   } catch (const UsageError& e) {
-    if (*e.what()) std::fprintf(stderr, "uavwarp sweep: error: %s\n", e.what());
-    std::fputs(kUsage, *e.what() ? stderr : stdout);
-    return *e.what() ? 2 : 0;
+    std::fprintf(stderr, "uavwarp sweep: error: %s\n", e.what());
+    return 2;
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "uavwarp sweep: error: %s\n", e.what());
     return 2;

@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <map>
 #include <memory>
 #include <new>
 #include <optional>
@@ -22,6 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "compare.hpp"
 #include "registry.hpp"
 #include "sweep.hpp"
@@ -40,35 +40,23 @@ using uavwarp::RunError;
 constexpr const char* kHelp =
     R"(usage: uavwarp run CONFIG [options]       run the simulation CONFIG describes
        uavwarp validate CONFIG [options]  check CONFIG, print every effective value
-       uavwarp sweep SWEEP.toml [...]     run a grid of scenarios (see 'uavwarp sweep --help')
+       uavwarp sweep SWEEP.toml [...]     run a grid of scenarios
        uavwarp compare CONFIG [...]       run CONFIG sequentially, in lock-step and optimistically,
                                           check the fingerprints, tabulate and plot wall times
-                                          (see 'uavwarp compare --help')
        uavwarp view OUTDIR [...]          open the Simulation Viewer on a run's output directory
-                                          (see 'uavwarp view --help')
        uavwarp --help
 
-options (each flag overrides the config key in parentheses):
-  --mode M             sequential | lockstep | optimistic (kernel.mode)
-  --threads T          worker threads, 0 = all hardware threads (kernel.threads)
-  --lps K              logical processes, 0 = automatic (kernel.lps)
-  --seed S             random seed (run.seed)
-  --memory-mb M        memory budget for optimism, 0 = unlimited (kernel.memory_mb)
-  --set KEY=VALUE      any key, e.g. --set phold.remote=0.5 (repeatable)
-  --out DIR            output directory, created if missing; receives stats.json
-  --stats-json FILE    write the run statistics as JSON
-  --profile FILE       write a profile CSV
-  --message-log FILE   write the committed message log
-  --quiet              no progress line and no summary
-  -h, --help           this help
+Each subcommand lists its options with --help, e.g. 'uavwarp run --help' (--mode, --threads,
+--lps, --seed, --memory-mb, --set KEY=VALUE, --out, --stats-json, --profile, --message-log,
+--quiet).
 
 exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 run error
 )";
 
-// Bad command line: exit 2, like a ConfigError.
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+constexpr const char* kExitStatus =
+    "exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 run error";
+
+using uwcli::UsageError;
 // A directory could not be created after the configuration was accepted: exit 1.
 struct OutputError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -81,80 +69,72 @@ struct Args {
   std::vector<std::pair<std::string, std::string>> overrides;  // (assignment, origin)
   std::string out_dir, stats_json, profile, message_log;
   bool quiet = false;
-  bool help = false;
 };
 
-// Flags that stand for one config key.
-const std::map<std::string_view, std::string_view> kKeyFlags = {
-    {"--mode", "kernel.mode"}, {"--threads", "kernel.threads"},     {"--lps", "kernel.lps"},
-    {"--seed", "run.seed"},    {"--memory-mb", "kernel.memory_mb"},
+// Flags that stand for one config key: each becomes an override where it stands on the line, so
+// that "--mode lockstep --set kernel.mode=optimistic" and the reverse both mean the last word.
+struct KeyFlag {
+  const char* flag;
+  const char* key;
+  const char* value_name;
+  const char* help;
+};
+constexpr KeyFlag kKeyFlags[] = {
+    {"--mode", "kernel.mode", "M", "sequential | lockstep | optimistic (kernel.mode)"},
+    {"--threads", "kernel.threads", "T",
+     "worker threads, 0 = all hardware threads (kernel.threads)"},
+    {"--lps", "kernel.lps", "K", "logical processes, 0 = automatic (kernel.lps)"},
+    {"--seed", "run.seed", "S", "random seed (run.seed)"},
+    {"--memory-mb", "kernel.memory_mb", "M",
+     "memory budget for optimism, 0 = unlimited (kernel.memory_mb)"},
 };
 
-std::string* path_flag(Args& a, std::string_view flag) {
-  if (flag == "--out") return &a.out_dir;
-  if (flag == "--stats-json") return &a.stats_json;
-  if (flag == "--profile") return &a.profile;
-  if (flag == "--message-log") return &a.message_log;
-  return nullptr;
-}
+// "--stats-json FILE" and the like: each must name a file.
+struct PathFlag {
+  const char* flag;
+  std::string Args::*member;
+  const char* value_name;
+  const char* help;
+};
+const PathFlag kPathFlags[] = {
+    {"--out", &Args::out_dir, "DIR", "output directory, created if missing; receives stats.json"},
+    {"--stats-json", &Args::stats_json, "FILE", "write the run statistics as JSON"},
+    {"--profile", &Args::profile, "FILE", "write a profile CSV"},
+    {"--message-log", &Args::message_log, "FILE", "write the committed message log"},
+};
 
-// One option at argv[i] ("--flag value" or "--flag=value"); advances i past its value.
-void parse_option(Args& a, int argc, char** argv, int& i) {
-  std::string flag = argv[i];
-  std::optional<std::string> value;
-  if (const auto eq = flag.find('='); eq != std::string::npos) {
-    value = flag.substr(eq + 1);
-    flag.resize(eq);
-  }
-  const std::string see = " (see 'uavwarp " + a.command + " --help')";
-  if (flag == "--quiet" || flag == "--help" || flag == "-h") {
-    if (value) throw UsageError("option '" + flag + "' takes no value" + see);
-    (flag == "--quiet" ? a.quiet : a.help) = true;
-    return;
-  }
-  const auto key = kKeyFlags.find(flag);
-  std::string* path = path_flag(a, flag);
-  if (flag != "--set" && key == kKeyFlags.end() && path == nullptr)
-    throw UsageError("unknown option '" + flag + "'" + see);
-  if (!value) {
-    if (i + 1 >= argc) throw UsageError("option '" + flag + "' needs a value" + see);
-    value = argv[++i];
-  }
-  if (flag == "--set")
-    a.overrides.emplace_back(*value, "--set");
-  else if (key != kKeyFlags.end())
-    a.overrides.emplace_back(std::string(key->second) + "=" + *value, flag);
-  else if (value->empty())
-    throw UsageError("option '" + flag + "' needs a non-empty path" + see);
-  else
-    *path = *value;
-}
-
-Args parse_args(int argc, char** argv) {
+// argv[0] is "run" or "validate". Returns nothing after --help.
+std::optional<Args> parse_args(int argc, char** argv) {
   Args a;
-  const std::string expected =
-      "expected 'run', 'validate', 'sweep', 'compare' or 'view' (see 'uavwarp --help')";
-  if (argc < 2) throw UsageError("missing subcommand: " + expected);
-  a.command = argv[1];
-  if (a.command == "--help" || a.command == "-h" || a.command == "help") {
-    a.help = true;
-    return a;
-  }
-  if (a.command[0] == '-')
-    throw UsageError("missing subcommand before '" + a.command + "': " + expected);
-  if (a.command != "run" && a.command != "validate")
-    throw UsageError("unknown subcommand '" + a.command + "' (see 'uavwarp --help')");
-  for (int i = 2; i < argc; ++i) {
-    if (argv[i][0] == '-' && argv[i][1] != '\0')
-      parse_option(a, argc, argv, i);
-    else if (a.config.empty())
-      a.config = argv[i];
-    else
-      throw UsageError("unexpected argument '" + std::string(argv[i]) + "' (see 'uavwarp " +
-                       a.command + " --help')");
-  }
-  if (!a.help && a.config.empty())
-    throw UsageError("missing CONFIG (see 'uavwarp " + a.command + " --help')");
+  a.command = argv[0];
+  CLI::App app(a.command == "run" ? "Run the simulation CONFIG describes."
+                                  : "Check CONFIG and print every effective value, defaults "
+                                    "included; nothing runs.",
+               "uavwarp " + a.command);
+  app.footer(kExitStatus);
+  app.add_option("CONFIG", a.config, "the scenario's TOML file")->required();
+  for (const KeyFlag& f : kKeyFlags)
+    app.add_option_function<std::string>(
+           f.flag,
+           [&a, f](const std::string& v) {
+             a.overrides.emplace_back(std::string(f.key) + "=" + v, f.flag);
+           },
+           f.help)
+        ->type_name(f.value_name)
+        ->trigger_on_parse()
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  app.add_option_function<std::string>(
+         "--set", [&a](const std::string& v) { a.overrides.emplace_back(v, "--set"); },
+         "any key, e.g. --set phold.remote=0.5 (repeatable)")
+      ->type_name("KEY=VALUE")
+      ->trigger_on_parse()
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  for (const PathFlag& f : kPathFlags)
+    app.add_option(f.flag, a.*f.member, f.help)->type_name(f.value_name);
+  app.add_flag("--quiet", a.quiet, "no progress line and no summary");
+  if (const auto code = uwcli::parse(app, argc, argv)) return std::nullopt;
+  for (const PathFlag& f : kPathFlags)
+    if (app.count(f.flag) != 0) uwcli::require_path(a.*f.member, f.flag, app);
   return a;
 }
 
@@ -286,17 +266,26 @@ int run(const Args& a) {
 }
 
 int dispatch(int argc, char** argv) {
-  const Args a = parse_args(argc, argv);
-  if (a.help) {
+  const std::string expected =
+      "expected 'run', 'validate', 'sweep', 'compare' or 'view' (see 'uavwarp --help')";
+  if (argc < 2) throw UsageError("missing subcommand: " + expected);
+  const std::string_view command = argv[1];
+  if (command == "--help" || command == "-h" || command == "help") {
     std::fputs(kHelp, stdout);
     return 0;
   }
-  if (a.command == "validate") {
-    const Checked c = check(a);
+  if (command[0] == '-')
+    throw UsageError("missing subcommand before '" + std::string(command) + "': " + expected);
+  if (command != "run" && command != "validate")
+    throw UsageError("unknown subcommand '" + std::string(command) + "' (see 'uavwarp --help')");
+  const auto a = parse_args(argc - 1, argv + 1);
+  if (!a) return 0;
+  if (a->command == "validate") {
+    const Checked c = check(*a);
     std::fputs(c.config.listing().c_str(), stdout);
     return 0;
   }
-  return run(a);
+  return run(*a);
 }
 
 int fail(int code, const char* message) {

@@ -24,6 +24,8 @@
 #include <string_view>
 #include <thread>
 
+#include "cli.hpp"
+
 #ifndef UAVWARP_VIEWER_DIR
 #define UAVWARP_VIEWER_DIR ""
 #endif
@@ -34,24 +36,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr const char* kHelp =
-    R"(usage: uavwarp view OUTDIR [--port N] [--profile FILE.csv] [--assets DIR]
-
-Serves the Simulation Viewer for the run whose output directory is OUTDIR (what
-'uavwarp run CONFIG --out OUTDIR' wrote) on http://127.0.0.1:PORT/ until Ctrl-C.
-
-  --port N           port to listen on; 0 (the default) picks a free one, printed at start
-  --profile FILE     the --profile CSV of the run (default: OUTDIR/profile.csv when present)
-  --assets DIR       the viewer's files (default: the source tree's tools/viewer, or
-                     $UAVWARP_VIEWER_DIR)
-  -h, --help         this help
-
-exit status: 0 stopped by Ctrl-C, 1 could not listen, 2 bad usage or no such directory
-)";
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using uwcli::UsageError;
 
 // ---- file checks -------------------------------------------------------------------------
 
@@ -332,43 +317,37 @@ struct Options {
   int port = 0;
 };
 
-Options parse(int argc, char** argv) {
+// argv[0] is "view". Nothing after --help.
+std::optional<Options> parse(int argc, char** argv) {
   Options o;
-  const std::string see = " (see 'uavwarp view --help')";
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    std::optional<std::string> value;
-    if (a.rfind("--", 0) == 0)
-      if (const auto eq = a.find('='); eq != std::string::npos) {
-        value = a.substr(eq + 1);
-        a.resize(eq);
-      }
-    if (a == "-h" || a == "--help") throw UsageError("");
-    if (a == "--port" || a == "--profile" || a == "--assets") {
-      if (!value) {
-        if (i + 1 >= argc) throw UsageError("option '" + a + "' needs a value" + see);
-        value = argv[++i];
-      }
-      if (a == "--port") {
-        char* end = nullptr;
-        errno = 0;
-        const long p = std::strtol(value->c_str(), &end, 10);
-        if (value->empty() || *end != '\0' || errno != 0 || p < 0 || p > 65535)
-          throw UsageError("--port " + *value + ": expected a port number 0-65535" + see);
-        o.port = static_cast<int>(p);
-      } else {
-        if (value->empty()) throw UsageError("option '" + a + "' needs a non-empty path" + see);
-        (a == "--profile" ? o.profile : o.assets) = *value;
-      }
-    } else if (a.rfind("-", 0) == 0) {
-      throw UsageError("unknown option '" + a + "'" + see);
-    } else if (o.dir.empty()) {
-      o.dir = a;
-    } else {
-      throw UsageError("unexpected argument '" + a + "': one OUTDIR only" + see);
-    }
-  }
-  if (o.dir.empty()) throw UsageError("missing OUTDIR" + see);
+  std::string dir, profile, assets;
+  CLI::App app(
+      "Serve the Simulation Viewer for the run whose output directory is OUTDIR (what 'uavwarp "
+      "run CONFIG --out OUTDIR' wrote) on http://127.0.0.1:PORT/ until Ctrl-C.",
+      "uavwarp view");
+  app.footer(
+      "exit status: 0 stopped by Ctrl-C, 1 could not listen, 2 bad usage or no such "
+      "directory");
+  app.add_option("OUTDIR", dir, "a run's output directory")->required();
+  app.add_option("--port", o.port,
+                 "port to listen on; 0 (the default) picks a free one, printed "
+                 "at start")
+      ->type_name("N")
+      ->check(CLI::Range(0, 65535));
+  app.add_option("--profile", profile,
+                 "the --profile CSV of the run (default: OUTDIR/profile.csv when present)")
+      ->type_name("FILE");
+  app.add_option("--assets", assets,
+                 "the viewer's files (default: the source tree's tools/viewer, or "
+                 "$UAVWARP_VIEWER_DIR)")
+      ->type_name("DIR");
+  if (uwcli::parse(app, argc, argv)) return std::nullopt;
+  for (const char* flag : {"--profile", "--assets"})
+    if (app.count(flag) != 0)
+      uwcli::require_path(flag == std::string_view("--profile") ? profile : assets, flag, app);
+  o.dir = dir;
+  o.profile = profile;
+  o.assets = assets;
   std::error_code ec;
   if (!fs::is_directory(o.dir, ec))
     throw UsageError("OUTDIR " + o.dir.string() + ": no such directory");
@@ -471,12 +450,10 @@ std::vector<FileCheck> check_run_dir(const fs::path& dir, const fs::path& profil
 int view_main(int argc, char** argv) {
   Options o;
   try {
-    o = parse(argc, argv);
+    auto parsed = parse(argc, argv);
+    if (!parsed) return 0;
+    o = std::move(*parsed);
   } catch (const UsageError& e) {
-    if (*e.what() == '\0') {
-      std::fputs(kHelp, stdout);
-      return 0;
-    }
     std::fprintf(stderr, "uavwarp view: %s\n", e.what());
     return 2;
   }

@@ -8,10 +8,11 @@
 #include <cstring>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "executor.hpp"
 #include "uavwarp/context.hpp"
 #include "uavwarp/partition.hpp"
-#include "uavwarp/string_literal.hpp"
 
 namespace uavwarp {
 
@@ -225,78 +226,52 @@ RunStats run(Model& model, const RunOptions& options) {
 }
 
 std::string stats_json(const RunStats& s) {
-  std::string o = "{\n";
-  auto num = [&](const char* k, auto v, bool comma = true) {
-    char buf[64];
-    if constexpr (std::is_floating_point_v<decltype(v)>)
-      std::snprintf(buf, sizeof buf, "%.17g", v);
-    else
-      std::snprintf(buf, sizeof buf, "%llu", static_cast<unsigned long long>(v));
-    o += "  \"" + std::string(k) + "\": " + buf + (comma ? ",\n" : "\n");
-  };
-  auto str = [&](const char* k, std::string_view v) {
-    o += "  \"" + std::string(k) + "\": " + string_literal(v) + ",\n";
-  };
-  str("status", "complete");
-  str("model", s.model);
-  str("mode", to_string(s.mode));
-  num("threads", s.threads);
-  num("lps", s.lps);
-  num("actors", s.actors);
-  num("seed", s.seed);
-  num("end_time", s.end_time);
-  num("events_committed", s.events_committed);
-  num("events_processed", s.events_processed);
-  num("events_rolled_back", s.events_rolled_back);
-  num("rollbacks", s.rollbacks);
-  num("primary_rollbacks", s.primary_rollbacks);
-  num("secondary_rollbacks", s.secondary_rollbacks);
-  num("anti_messages", s.anti_messages);
-  num("window", s.window);
-  num("gvt_rounds", s.gvt_rounds);
-  num("lp_migrations", s.lp_migrations);
-  num("throttle_rounds", s.throttle_rounds);
-  num("gvt_violations", s.gvt_violations);
-  num("events_coasted", s.events_coasted);
-  num("events_safe", s.events_safe);
-  num("safe_horizon_violations", s.safe_horizon_violations);
-  num("efficiency", s.efficiency);
-  num("wall_seconds", s.wall_seconds);
-  num("committed_events_per_second", s.committed_events_per_second);
-  num("peak_rss_mb", s.peak_rss_mb);
-  num("twin_wall_seconds", s.twin_wall_seconds);
-  str("fingerprint", to_hex(s.fingerprint));
-  o += "  \"idle_seconds\": [";
-  for (std::size_t i = 0; i < s.idle_seconds.size(); ++i) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%s%.9g", i ? ", " : "", s.idle_seconds[i]);
-    o += buf;
-  }
-  o += "],\n";
-  o += "  \"per_lp\": [";
+  // ordered_json keeps the fields in the order a reader scans them: identity, counts, times.
+  nlohmann::ordered_json j;
+  j["status"] = "complete";
+  j["model"] = s.model;
+  j["mode"] = to_string(s.mode);
+  j["threads"] = s.threads;
+  j["lps"] = s.lps;
+  j["actors"] = s.actors;
+  j["seed"] = s.seed;
+  j["end_time"] = s.end_time;
+  j["events_committed"] = s.events_committed;
+  j["events_processed"] = s.events_processed;
+  j["events_rolled_back"] = s.events_rolled_back;
+  j["rollbacks"] = s.rollbacks;
+  j["primary_rollbacks"] = s.primary_rollbacks;
+  j["secondary_rollbacks"] = s.secondary_rollbacks;
+  j["anti_messages"] = s.anti_messages;
+  j["window"] = s.window;
+  j["gvt_rounds"] = s.gvt_rounds;
+  j["lp_migrations"] = s.lp_migrations;
+  j["throttle_rounds"] = s.throttle_rounds;
+  j["gvt_violations"] = s.gvt_violations;
+  j["events_coasted"] = s.events_coasted;
+  j["events_safe"] = s.events_safe;
+  j["safe_horizon_violations"] = s.safe_horizon_violations;
+  j["efficiency"] = s.efficiency;
+  j["wall_seconds"] = s.wall_seconds;
+  j["committed_events_per_second"] = s.committed_events_per_second;
+  j["peak_rss_mb"] = s.peak_rss_mb;
+  j["twin_wall_seconds"] = s.twin_wall_seconds;
+  j["fingerprint"] = to_hex(s.fingerprint);
+  j["idle_seconds"] = s.idle_seconds;
+  auto& per_lp = j["per_lp"] = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < s.per_lp.size(); ++i) {
     const auto& l = s.per_lp[i];
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "%s\n    {\"lp\": %zu, \"committed\": %llu, \"processed\": %llu, "
-                  "\"rolled_back\": %llu, \"rollbacks\": %llu}",
-                  i ? "," : "", i, static_cast<unsigned long long>(l.committed),
-                  static_cast<unsigned long long>(l.processed),
-                  static_cast<unsigned long long>(l.rolled_back),
-                  static_cast<unsigned long long>(l.rollbacks));
-    o += buf;
+    per_lp.push_back({{"lp", i},
+                      {"committed", l.committed},
+                      {"processed", l.processed},
+                      {"rolled_back", l.rolled_back},
+                      {"rollbacks", l.rollbacks}});
   }
-  o += "\n  ],\n  \"rollback_causes\": [";
-  for (std::size_t i = 0; i < s.rollback_causes.size(); ++i) {
-    const auto& c = s.rollback_causes[i];
-    char buf[80];
-    std::snprintf(buf, sizeof buf, ", \"primary\": %llu, \"secondary\": %llu}",
-                  static_cast<unsigned long long>(c.primary),
-                  static_cast<unsigned long long>(c.secondary));
-    o += std::string(i ? "," : "") + "\n    {\"type\": " + string_literal(c.type) + buf;
-  }
-  o += "\n  ]\n}\n";
-  return o;
+  auto& causes = j["rollback_causes"] = nlohmann::ordered_json::array();
+  for (const auto& c : s.rollback_causes)
+    causes.push_back({{"type", c.type}, {"primary", c.primary}, {"secondary", c.secondary}});
+  // Names come from models: bytes that are not UTF-8 become U+FFFD rather than a throw.
+  return j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
 }
 
 }  // namespace uavwarp

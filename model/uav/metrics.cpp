@@ -1,95 +1,81 @@
 #include "uav/metrics.hpp"
 
-#include <cstdio>
+#include <nlohmann/json.hpp>
 
 #include "uavwarp/digest.hpp"
-#include "uavwarp/string_literal.hpp"
+#include "uavwarp/run.hpp"
 
 namespace uavwarp::uav {
 namespace {
 
-std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.10g", v);
-  return b;
-}
-std::string num(std::uint64_t v) {
-  return std::to_string(v);
+using nlohmann::ordered_json;
+
+ordered_json counts(const Counts& c) {
+  ordered_json o = ordered_json::object();
+  for (const auto& [name, n] : c) o[name] = n;
+  return o;
 }
 
-// Written as appends: g++ 12 warns falsely on "literal" + std::string.
-std::string counts(const Counts& c, const std::string& indent) {
-  std::string o = "{";
-  for (std::size_t i = 0; i < c.size(); ++i)
-    o += (i ? ",\n" : "\n") + indent + "  " + string_literal(c[i].first) + ": " + num(c[i].second);
-  return o + "\n" + indent + "}";
+ordered_json metrics_object(const Metrics& m) {
+  return {
+      {"strategy", m.strategy},
+      {"count_uavs", m.count_uavs},
+      {"uavs", m.uavs},
+      {"targets", m.targets},
+      {"uavs_landed", m.uavs_landed},
+      {"mnt_seconds", m.mnt},
+      {"mnt_source", m.mnt_measured ? "target-free twin" : "metrics.mnt"},
+      {"nt_mean_seconds", m.nt_mean},
+      {"asc_seconds", m.asc},
+      {"mission_end_seconds", m.mission_end},
+      {"targets_found", m.targets_found},
+      {"targets_emptied", m.targets_emptied},
+      {"utility_total", m.utility_total},
+      {"collisions", m.collisions},
+      {"collision_slices", m.collision_slices},
+      {"services", m.services},
+      {"contacts_dropped", m.contacts_dropped},
+      {"knowledge_evicted", m.knowledge_evicted},
+      {"trajectory_frames", m.trajectory_frames},
+      {"messages_by_type", counts(m.messages_by_type)},
+      {"radio_messages_by_kind", counts(m.radio_messages_by_kind)},
+      {"result_fingerprint", to_hex(m.result_fingerprint)},
+  };
+}
+
+// Strings come from the config (paths, names): bytes that are not UTF-8 become U+FFFD.
+std::string text(const ordered_json& j) {
+  return j.dump(2, ' ', false, ordered_json::error_handler_t::replace) + "\n";
 }
 
 }  // namespace
 
-std::string metrics_json(const Metrics& m, const std::string& in) {
-  std::string o = "{\n";
-  auto field = [&](const char* k, const std::string& v, bool last = false) {
-    o += in + "  \"" + k + "\": " + v + (last ? "\n" : ",\n");
-  };
-  field("strategy", string_literal(m.strategy));
-  field("count_uavs", m.count_uavs ? "true" : "false");
-  field("uavs", num(std::uint64_t{m.uavs}));
-  field("targets", num(std::uint64_t{m.targets}));
-  field("uavs_landed", num(std::uint64_t{m.uavs_landed}));
-  field("mnt_seconds", num(m.mnt));
-  field("mnt_source", m.mnt_measured ? "\"target-free twin\"" : "\"metrics.mnt\"");
-  field("nt_mean_seconds", num(m.nt_mean));
-  field("asc_seconds", num(m.asc));
-  field("mission_end_seconds", num(m.mission_end));
-  field("targets_found", num(std::uint64_t{m.targets_found}));
-  field("targets_emptied", num(std::uint64_t{m.targets_emptied}));
-  field("utility_total", num(m.utility_total));
-  field("collisions", num(m.collisions));
-  field("collision_slices", num(m.collision_slices));
-  field("services", num(m.services));
-  field("contacts_dropped", num(m.contacts_dropped));
-  field("knowledge_evicted", num(m.knowledge_evicted));
-  field("trajectory_frames", num(m.trajectory_frames));
-  field("messages_by_type", counts(m.messages_by_type, in + "  "));
-  field("radio_messages_by_kind", counts(m.radio_messages_by_kind, in + "  "));
-  field("result_fingerprint", string_literal(to_hex(m.result_fingerprint)), true);
-  return o + in + "}";
+std::string metrics_json(const Metrics& m) {
+  return text(metrics_object(m));
 }
 
 std::string summary_json(const Metrics& m, std::uint64_t seed, const std::string& listing,
                          const RunStats* stats) {
-  std::string o = "{\n";
-  o += "  \"model\": \"uav\",\n";
-  o += "  \"seed\": " + num(seed) + ",\n";
+  ordered_json j;
+  j["model"] = "uav";
+  j["seed"] = seed;
   // The headline numbers at the top level, as the issue names them.
-  o += "  \"asc_seconds\": " + num(m.asc) + ",\n";
-  o += "  \"mnt_seconds\": " + num(m.mnt) + ",\n";
-  o += "  \"uavs\": " + num(std::uint64_t{m.uavs}) + ",\n";
-  o += "  \"targets\": " + num(std::uint64_t{m.targets}) + ",\n";
-  o += "  \"targets_emptied\": " + num(std::uint64_t{m.targets_emptied}) + ",\n";
-  o += "  \"utility_total\": " + num(m.utility_total) + ",\n";
-  o += "  \"collisions\": " + num(m.collisions) + ",\n";
-  o += "  \"messages_by_type\": " + counts(m.messages_by_type, "  ") + ",\n";
-  o += "  \"fingerprint\": " +
-       (stats ? string_literal(to_hex(stats->fingerprint)) : std::string("null")) + ",\n";
-  o += "  \"result_fingerprint\": \"" + to_hex(m.result_fingerprint) + "\",\n";
-  o += "  \"metrics\": " + metrics_json(m, "  ") + ",\n";
-  o += "  \"kernel_messages_by_type\": " + counts(m.kernel_messages_by_type, "  ") + ",\n";
-  o += "  \"config\": " + string_literal(listing) + ",\n";
-  if (stats != nullptr) {
-    std::string k = stats_json(*stats);
-    while (!k.empty() && k.back() == '\n') k.pop_back();
-    std::string indented;
-    for (char c : k) {
-      indented += c;
-      if (c == '\n') indented += "  ";
-    }
-    o += "  \"kernel\": " + indented + "\n";
-  } else {
-    o += "  \"kernel\": null\n";
-  }
-  return o + "}\n";
+  j["asc_seconds"] = m.asc;
+  j["mnt_seconds"] = m.mnt;
+  j["uavs"] = m.uavs;
+  j["targets"] = m.targets;
+  j["targets_emptied"] = m.targets_emptied;
+  j["utility_total"] = m.utility_total;
+  j["collisions"] = m.collisions;
+  j["messages_by_type"] = counts(m.messages_by_type);
+  j["fingerprint"] = stats ? ordered_json(to_hex(stats->fingerprint)) : ordered_json(nullptr);
+  j["result_fingerprint"] = to_hex(m.result_fingerprint);
+  j["metrics"] = metrics_object(m);
+  j["kernel_messages_by_type"] = counts(m.kernel_messages_by_type);
+  j["config"] = listing;
+  // The kernel's statistics as the kernel writes them to stats.json, not a second writer.
+  j["kernel"] = stats ? ordered_json::parse(stats_json(*stats)) : ordered_json(nullptr);
+  return text(j);
 }
 
 }  // namespace uavwarp::uav

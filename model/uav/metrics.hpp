@@ -35,8 +35,8 @@ struct Metrics {
   std::uint64_t result_fingerprint = 0;
 };
 
-// The split-independent part, as a JSON object (no trailing newline).
-std::string metrics_json(const Metrics& m, const std::string& indent);
+// The split-independent part: the text of metrics.json.
+std::string metrics_json(const Metrics& m);
 // metrics + seed + config + kernel statistics (stats may be null: the run's statistics are
 // not known yet).
 std::string summary_json(const Metrics& m, std::uint64_t seed, const std::string& config_listing,

@@ -242,7 +242,7 @@ void UavModel::write_tables() {
     t += served + "\n";
   }
   if (!write_file_atomically(out_dir_ + "/targets.csv", t, output_status())) return;
-  write_file_atomically(out_dir_ + "/metrics.json", metrics_json(metrics_, "") + "\n",
+  write_file_atomically(out_dir_ + "/metrics.json", metrics_json(metrics_),
                         output_status());
 }
 
