@@ -1,27 +1,27 @@
 add_library(uavwarp_model
   registry.cpp
   phold/phold.cpp
-  uav/abs.cpp
-  uav/broker.cpp
-  uav/collector.cpp
-  uav/cooperative.cpp
-  uav/gcs.cpp
-  uav/kinematics.cpp
-  uav/knowledge.cpp
-  uav/messages.cpp
-  uav/metrics.cpp
-  uav/obstacle.cpp
-  uav/params.cpp
-  uav/partition.cpp
-  uav/routes.cpp
-  uav/scenario.cpp
-  uav/sensor.cpp
-  uav/sharing.cpp
-  uav/target.cpp
-  uav/team.cpp
-  uav/trajectory.cpp
-  uav/trajectory_file.cpp
-  uav/uav.cpp
+  uav/actors/abs.cpp
+  uav/actors/broker.cpp
+  uav/actors/gcs.cpp
+  uav/actors/obstacle.cpp
+  uav/actors/sensor.cpp
+  uav/actors/target.cpp
+  uav/actors/uav.cpp
+  uav/common/messages.cpp
+  uav/modules/kinematics.cpp
+  uav/modules/knowledge.cpp
+  uav/modules/trajectory.cpp
+  uav/output/collector.cpp
+  uav/output/metrics.cpp
+  uav/output/trajectory_file.cpp
+  uav/scenario/params.cpp
+  uav/scenario/partition.cpp
+  uav/scenario/routes.cpp
+  uav/scenario/scenario.cpp
+  uav/strategies/cooperative.cpp
+  uav/strategies/sharing.cpp
+  uav/strategies/team.cpp
   uav/uav_model.cpp
 )
 add_library(uavwarp::model ALIAS uavwarp_model)

@@ -1,7 +1,7 @@
 #include "registry.hpp"
 
 #include "phold/phold.hpp"
-#include "uav/params.hpp"
+#include "uav/scenario/params.hpp"
 #include "uav/uav_model.hpp"
 
 namespace uavwarp::models {

@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "test_uav_support.hpp"
-#include "uav/abs.hpp"
-#include "uav/broker.hpp"
-#include "uav/sensor.hpp"
-#include "uav/target.hpp"
+#include "uav/actors/abs.hpp"
+#include "uav/actors/broker.hpp"
+#include "uav/actors/sensor.hpp"
+#include "uav/actors/target.hpp"
 
 namespace {
 

@@ -5,9 +5,9 @@
 #include <numbers>
 #include <vector>
 
-#include "uav/kinematics.hpp"
-#include "uav/routes.hpp"
-#include "uav/value.hpp"
+#include "uav/common/value.hpp"
+#include "uav/modules/kinematics.hpp"
+#include "uav/scenario/routes.hpp"
 
 namespace {
 

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "test_uav_support.hpp"
-#include "uav/uav.hpp"
+#include "uav/actors/uav.hpp"
 
 namespace {
 

@@ -16,9 +16,9 @@
 #include <vector>
 
 #include "registry.hpp"
-#include "uav/messages.hpp"
-#include "uav/params.hpp"
-#include "uav/scenario.hpp"
+#include "uav/common/messages.hpp"
+#include "uav/scenario/params.hpp"
+#include "uav/scenario/scenario.hpp"
 #include "uav/uav_model.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/context.hpp"

@@ -6,14 +6,14 @@
 #include <string>
 #include <thread>
 
-#include "uav/abs.hpp"
-#include "uav/broker.hpp"
-#include "uav/gcs.hpp"
-#include "uav/obstacle.hpp"
-#include "uav/partition.hpp"
-#include "uav/sensor.hpp"
-#include "uav/target.hpp"
-#include "uav/uav.hpp"
+#include "uav/actors/abs.hpp"
+#include "uav/actors/broker.hpp"
+#include "uav/actors/gcs.hpp"
+#include "uav/actors/obstacle.hpp"
+#include "uav/actors/sensor.hpp"
+#include "uav/actors/target.hpp"
+#include "uav/actors/uav.hpp"
+#include "uav/scenario/partition.hpp"
 
 namespace uavwarp::uav {
 namespace {

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "uav/collector.hpp"
-#include "uav/metrics.hpp"
-#include "uav/params.hpp"
-#include "uav/scenario.hpp"
+#include "uav/output/collector.hpp"
+#include "uav/output/metrics.hpp"
+#include "uav/scenario/params.hpp"
+#include "uav/scenario/scenario.hpp"
 #include "uavwarp/model.hpp"
 #include "uavwarp/run.hpp"
 

@@ -1,0 +1,86 @@
+// Turns the committed records into results: per-UAV navigation times, per-target history,
+// the utility series, collisions and the trajectory frames. Fed by the model's on_commit, in
+// committed-event order on one thread. Everything it writes is derived in a canonical order
+// (by index, or sorted within a time), so neither the order of records at equal times nor the
+// sensor/broker split can change a byte.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <map>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "uav/output/records.hpp"
+#include "uav/output/trajectory_file.hpp"
+#include "uav/scenario/scenario.hpp"
+#include "uavwarp/digest.hpp"
+#include "uavwarp/model.hpp"
+#include "uavwarp/output.hpp"
+
+namespace uavwarp::uav {
+
+struct UavResult {
+  double t_request = -1, t_takeoff = -1, t_land_request = -1, t_landed = -1;
+  std::uint32_t served = 0;
+};
+
+struct TargetResult {
+  double found = -1;
+  std::int64_t finder = -1;
+  double emptied = -1;
+  double value = 0;
+  std::set<std::uint32_t> servers;
+};
+
+class Collector {
+ public:
+  explicit Collector(const Scenario& sc);
+  Collector(const Collector&) = delete;
+  Collector& operator=(const Collector&) = delete;
+  ~Collector() = default;
+
+  // Streams (utility.csv, collisions.csv, trajectory.bin) into `dir`, reporting failures to
+  // `status`; empty: collect only. Throws OutputError when a file cannot be created.
+  void open(const std::string& dir, OutputStatus& status);
+  void on_record(const OutputRecord& r);
+  // Writes what is left up to the last record's time and closes the streams.
+  void finish();
+
+  const std::vector<UavResult>& uavs() const { return uavs_; }
+  const std::vector<TargetResult>& targets() const { return targets_; }
+  double last_time() const { return last_time_; }
+  std::uint64_t collisions() const { return episodes_; }
+  std::uint64_t collision_slices() const { return collision_slices_; }
+  double utility_total() const;
+  std::uint64_t digest() const { return digest_.value(); }
+  std::uint64_t trajectory_frames() const { return traj_.frames(); }
+
+ private:
+  void advance(double t);
+  void write_row(double second);
+  void flush_collisions();
+
+  const Scenario& sc_;
+  std::vector<UavResult> uavs_;
+  std::vector<TargetResult> targets_;
+  std::vector<UavFrame> uav_frames_;
+  std::vector<TargetFrame> target_frames_;
+  std::vector<ObstacleFrame> obstacle_frames_;
+  std::vector<CollisionRecord> pending_collisions_;
+  double pending_time_ = -1;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, double> last_collision_;
+  std::uint64_t episodes_ = 0, collision_slices_ = 0;
+  double last_time_ = 0;
+  std::uint64_t next_row_ = 0, next_frame_ = 0;
+  double interval_ = 1.0;
+  bool writing_ = false;
+  OutputStream utility_;
+  OutputStream collisions_;
+  TrajectoryFile traj_;
+  Digest digest_;
+};
+
+}  // namespace uavwarp::uav

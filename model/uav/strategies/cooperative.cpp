@@ -1,0 +1,102 @@
+// Strategy dispatch, what all strategies share, and the self-interested strategy.
+#include "uav/strategies/cooperative.hpp"
+
+#include <array>
+
+#include "uav/common/counters.hpp"
+#include "uav/common/value.hpp"
+
+namespace uavwarp::uav {
+
+void UavCtx::radio(RadioPayload p) {
+  p.sender = self;
+  p.seq = st.radio_seq++;
+  const RadioSend m{st.pose.pos, sc.p.broker.radio_range, p};
+  bool first = true;
+  sc.broker_grid.for_each_within(position(), sc.p.broker.radio_range, [&](std::uint32_t c) {
+    counted_send(ctx, st.sent, sc.layout.broker(c), sc.dt(), m, first);
+    first = false;
+  });
+  ++st.sent.radio[static_cast<std::size_t>(p.kind)];
+}
+
+void UavCtx::engage(std::int32_t target) {
+  if (target == st.engaged) return;
+  if (target >= 0 && st.engaged < 0 && st.phase == Phase::mission && !st.plan.resume_set) {
+    st.plan.resume_set = true;
+    st.plan.resume = position();
+  }
+  st.engaged = target;
+  st.engaged_since = now();
+}
+
+bool engaged_done(UavCtx& u) {
+  if (u.st.engaged < 0) return false;
+  const KnownTarget* k = u.st.known.find(static_cast<std::uint32_t>(u.st.engaged));
+  const bool emptied = k == nullptr || !k->live();
+  const bool lost = k != nullptr && lost_track(u, *k);
+  if (!emptied && !lost) return false;
+  if (emptied) {
+    ++u.st.served;
+    u.ctx.emit(kUavEventChannel, UavEvent{u.self, UavEventKind::served, {}, u.st.engaged});
+  }
+  u.st.engaged = -1;
+  return true;
+}
+
+bool lost_track(const UavCtx& u, const KnownTarget& k) {
+  return u.now() - k.seen > u.sc.p.uav.target_timeout &&
+         u.distance_to(k) < 0.8 * u.sc.p.sensor.radar_range;
+}
+
+bool consuming(const UavCtx& u) {
+  if (u.st.engaged < 0) return false;
+  const KnownTarget* k = u.st.known.find(static_cast<std::uint32_t>(u.st.engaged));
+  return k != nullptr && k->live() && u.distance_to(*k) <= u.sc.p.targets.consume_radius;
+}
+
+void coop_on_radio(UavCtx& u, const RadioPayload& p) {
+  switch (u.sc.p.uav.strategy) {
+    case Strategy::self_interested:
+      break;  // deaf by design
+    case Strategy::sharing:
+      sharing_on_radio(u, p);
+      break;
+    case Strategy::team:
+      team_on_radio(u, p);
+      break;
+  }
+}
+
+void coop_decide(UavCtx& u) {
+  switch (u.sc.p.uav.strategy) {
+    case Strategy::self_interested:
+      self_interested_decide(u);
+      break;
+    case Strategy::sharing:
+      sharing_decide(u);
+      break;
+    case Strategy::team:
+      team_decide(u);
+      break;
+  }
+  for (std::uint32_t i = 0; i < u.st.known.count; ++i)
+    u.st.known.items[i].clear(KnownTarget::kFresh);
+}
+
+// Approach the best target the radar sees now, whatever the others do; once in consumption
+// range, stay until it is empty.
+void self_interested_decide(UavCtx& u) {
+  engaged_done(u);
+  if (consuming(u)) return;
+  std::array<Candidate, kMaxKnown> c;
+  std::size_t n = 0;
+  for (std::uint32_t i = 0; i < u.st.known.count; ++i) {
+    const KnownTarget& k = u.st.known.items[i];
+    if (u.sensed_now(k) && k.live()) c[n++] = {k.id, k.value, u.distance_to(k)};
+  }
+  const int best = select_target(std::span(c.data(), n));
+  if (best >= 0) u.engage(static_cast<std::int32_t>(c[static_cast<std::size_t>(best)].id));
+}
+
+}  // namespace uavwarp::uav
