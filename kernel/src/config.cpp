@@ -1,113 +1,32 @@
+// Config itself: a file's keys and the command line's overrides, read by type and range, checked
+// for keys nothing read, and listed. How values and ranges are written in messages is in
+// config_text.cpp; which keys the kernel reads, in read_run_options.cpp.
 #include "uavwarp/config.hpp"
 #include "uavwarp/string_literal.hpp"
 
-#include "time_limits.hpp"
+#include "config_text.hpp"
 
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
-#include <charconv>
-#include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <limits>
 #include <map>
 #include <sstream>
 #include <toml.hpp>
+#include <tuple>
 
 namespace uavwarp {
 
 namespace {
 
-using detail::kInf;
-constexpr std::int64_t kIntMax = std::numeric_limits<std::int64_t>::max();
-// A lower bound of denorm_min means "strictly positive"; messages show it as an open interval.
-constexpr double kPositive = std::numeric_limits<double>::denorm_min();
-
-std::string format_double(double v) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
-// TOML needs a float to look like one, or it re-reads as an integer.
-std::string toml_double(double v) {
-  std::string s = format_double(v);
-  if (s.find_first_of(".eina") == std::string::npos) s += ".0";
-  return s;
-}
-
-std::string render(const toml::value& v) {
-  switch (v.type()) {
-    case toml::value_t::boolean:
-      return v.as_boolean() ? "true" : "false";
-    case toml::value_t::integer:
-      return std::to_string(v.as_integer());
-    case toml::value_t::floating:
-      return toml_double(v.as_floating());
-    case toml::value_t::string:
-      return string_literal(v.as_string().str);
-    case toml::value_t::array: {
-      std::string o = "[";
-      for (const auto& e : v.as_array()) o += (o.size() > 1 ? ", " : "") + render(e);
-      return o + "]";
-    }
-    default: {
-      std::ostringstream os;
-      os << v;
-      return os.str();
-    }
-  }
-}
-
-std::string describe(const toml::value& v) {
-  switch (v.type()) {
-    case toml::value_t::boolean:
-      return "a boolean " + render(v);
-    case toml::value_t::integer:
-      return "an integer " + render(v);
-    case toml::value_t::floating:
-      return "a floating-point number " + format_double(v.as_floating());
-    case toml::value_t::string:
-      return "a string " + render(v);
-    case toml::value_t::array:
-      return "an array";
-    case toml::value_t::table:
-      return "a table";
-    default:
-      return "a date/time";
-  }
-}
-
-template <class T>
-std::string format_number(T v) {
-  if constexpr (std::is_floating_point_v<T>)
-    return format_double(v);
-  else
-    return std::to_string(v);
-}
-
-// "an integer in [1, 64]", "a number >= 0", "a number in (0, 1e+300]".
-template <class T>
-std::string expectation(const char* what, T lo, T hi) {
-  using L = std::numeric_limits<T>;
-  constexpr T kLowest = L::has_infinity ? -L::infinity() : L::lowest();
-  constexpr T kHighest = L::has_infinity ? L::infinity() : L::max();
-  const bool open_lo = std::is_floating_point_v<T> && lo == T(kPositive);
-  std::string w = what;
-  if (lo == kLowest && hi == kHighest) return w;
-  if (hi == kHighest) return w + (open_lo ? " > 0" : " >= " + format_number(lo));
-  if (lo == kLowest) return w + " <= " + format_number(hi);
-  return w + " in " + (open_lo ? "(0" : "[" + format_number(lo)) + ", " + format_number(hi) + "]";
-}
-
-std::string quoted_list(const std::vector<std::string_view>& words) {
-  std::string o;
-  for (auto w : words) o += (o.empty() ? "" : ", ") + string_literal(w);
-  return o;
-}
+using detail::describe;
+using detail::expectation;
+using detail::format_double;
+using detail::quoted_list;
+using detail::render;
+using detail::syntax_message;
+using detail::trim;
 
 bool bare_key_char(char c) {
   return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
@@ -127,12 +46,6 @@ bool valid_key(std::string_view key) {
   return false;
 }
 
-std::string trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string_view::npos) return {};
-  return std::string(s.substr(b, s.find_last_not_of(" \t") - b + 1));
-}
-
 std::size_t edit_distance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> row(b.size() + 1);
   for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
@@ -146,22 +59,6 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
     }
   }
   return row[b.size()];
-}
-
-// "[error] toml::parse_x: what\n --> f\n ..." becomes "PATH:LINE: TOML syntax error: what\n ...".
-std::string syntax_message(const std::string& origin, const toml::syntax_error& e) {
-  std::string msg = e.what();
-  const auto nl = msg.find('\n');
-  std::string first = msg.substr(0, nl);
-  std::string rest = nl == std::string::npos ? "" : msg.substr(nl);
-  if (first.rfind("[error] ", 0) == 0) first.erase(0, 8);
-  if (first.rfind("toml::", 0) == 0) {
-    const auto colon = first.find(": ");
-    first = colon == std::string::npos ? "" : first.substr(colon + 2);
-  }
-  first = trim(first);
-  return origin + ":" + std::to_string(e.location().line()) + ": TOML syntax error" +
-         (first.empty() ? "" : ": " + first) + rest;
 }
 
 }  // namespace
@@ -531,70 +428,6 @@ std::string Config::listing() const {
 
 const std::string& Config::path() const {
   return impl_->path;
-}
-
-namespace {
-
-// Reads one of `values` by its to_string() name, so config words and the kernel's names agree.
-template <class Enum>
-Enum read_enum(Config& c, std::string_view key, Enum def, std::initializer_list<Enum> values) {
-  std::vector<std::string_view> names;
-  for (Enum v : values) names.push_back(to_string(v));
-  const std::string word = c.get_string(key, to_string(def), names);
-  for (Enum v : values)
-    if (to_string(v) == word) return v;
-  return def;  // unreachable: get_string accepts only the names
-}
-
-// [kernel.tuning]: what each constant is for is in uavwarp/tuning.hpp.
-void read_tuning(Config& c, Tuning& t) {
-  const auto count = [&](std::string_view key, unsigned def, std::int64_t lo, std::int64_t hi) {
-    return static_cast<unsigned>(c.get_int(key, def, lo, hi));
-  };
-  t.burst = count("kernel.tuning.burst", t.burst, 1, 1 << 20);
-  t.batch = count("kernel.tuning.batch", t.batch, 1, 1 << 20);
-  t.flush_every = count("kernel.tuning.flush_every", t.flush_every, 1, 1 << 30);
-  t.hint_every = static_cast<unsigned>(
-      c.get_power_of_two("kernel.tuning.hint_every", t.hint_every, 1, 1 << 20));
-  t.ring_slots = static_cast<unsigned>(
-      c.get_power_of_two("kernel.tuning.ring_slots", t.ring_slots, 2, 1 << 24));
-  t.spin = count("kernel.tuning.spin", t.spin, 0, 1 << 30);
-  t.barrier_spin = count("kernel.tuning.barrier_spin", t.barrier_spin, 0, 1 << 30);
-  t.lead_decrease = c.get_double("kernel.tuning.lead_decrease", t.lead_decrease, kPositive, 1.0);
-  t.lead_increase = c.get_double("kernel.tuning.lead_increase", t.lead_increase, 0.0, 64.0);
-  t.lead_min = c.get_double("kernel.tuning.lead_min", t.lead_min, kPositive, 1.0);
-  t.lead_max = c.get_double("kernel.tuning.lead_max", t.lead_max, 1.0, 1e6);
-  t.balance_rounds = count("kernel.tuning.balance_rounds", t.balance_rounds, 1, 1 << 30);
-  t.balance_threshold =
-      c.get_double("kernel.tuning.balance_threshold", t.balance_threshold, 0.0, 1.0);
-}
-
-}  // namespace
-
-RunOptions read_run_options(Config& c) {
-  RunOptions o;
-  o.end_time = c.get_double("run.end_time", o.end_time, kPositive, 1e300);
-  o.seed = static_cast<std::uint64_t>(
-      c.get_int("run.seed", static_cast<std::int64_t>(o.seed), 0, kIntMax));
-  o.mode =
-      read_enum(c, "kernel.mode", o.mode, {Mode::sequential, Mode::lockstep, Mode::optimistic});
-  o.threads = static_cast<unsigned>(c.get_int("kernel.threads", o.threads, 0, 1024));
-  o.lps = static_cast<unsigned>(c.get_int("kernel.lps", o.lps, 0, 1 << 24));
-  o.partition = read_enum(c, "kernel.partition", o.partition,
-                          {Partitioning::block, Partitioning::round_robin, Partitioning::model});
-  o.checkpoint_interval = static_cast<unsigned>(
-      c.get_int("kernel.checkpoint_interval", o.checkpoint_interval, 0, 1 << 20));
-  // "auto" (the default): the model's Model::optimism_window().
-  const std::optional<double> window = c.get_double_or_word("kernel.window", "auto", 0.0, kInf);
-  o.window = window ? *window : RunOptions::kAutoWindow;
-  o.adaptive_window = c.get_bool("kernel.adaptive_window", o.adaptive_window);
-  o.memory_mb = c.get_double("kernel.memory_mb", o.memory_mb, 0.0, kInf);
-  o.gvt_interval =
-      static_cast<unsigned>(c.get_int("kernel.gvt_interval", o.gvt_interval, 1, 1 << 30));
-  o.balance = c.get_bool("kernel.balance", o.balance);
-  o.safe_horizon = c.get_bool("kernel.safe_horizon", o.safe_horizon);
-  read_tuning(c, o.tuning);
-  return o;
 }
 
 }  // namespace uavwarp
