@@ -269,11 +269,11 @@ std::int64_t Config::get_int(std::string_view key, std::int64_t def, std::int64_
 
 std::int64_t Config::get_power_of_two(std::string_view key, std::int64_t def, std::int64_t lo,
                                       std::int64_t hi) {
-  const Impl::Entry* e = impl_->find(key);
-  const std::int64_t x = e ? impl_->to_int(key, e->value, e->where, lo, hi) : def;
-  if (e && (x <= 0 || (x & (x - 1)) != 0))
-    Impl::fail(*e, key, "expected a power of two, got " + std::to_string(x));
-  impl_->record(key, toml::value(x), e == nullptr);
+  const std::int64_t x = get_int(key, def, lo, hi);
+  // Only a value given is checked: a default is the kernel's own, not the user's mistake.
+  if (x <= 0 || (x & (x - 1)) != 0)
+    if (const auto it = impl_->entries.find(key); it != impl_->entries.end())
+      Impl::fail(it->second, key, "expected a power of two, got " + std::to_string(x));
   return x;
 }
 
