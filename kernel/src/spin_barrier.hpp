@@ -9,9 +9,9 @@
 
 #include <atomic>
 #include <cstdint>
-#include <thread>
 
 #include "cpu_relax.hpp"
+#include "spin_policy.hpp"
 
 namespace uavwarp::detail {
 
@@ -19,9 +19,7 @@ class SpinBarrier {
  public:
   // spin: pause spins before sleeping when every party has a core (Tuning::barrier_spin).
   SpinBarrier(unsigned parties, unsigned spin)
-      : parties_(parties),
-        left_(parties),
-        spin_limit_(parties <= std::max(1u, std::thread::hardware_concurrency()) ? spin : 64u) {}
+      : parties_(parties), left_(parties), spin_limit_(spin_limit(parties, spin)) {}
 
   void arrive_and_wait() noexcept {
     const std::uint32_t phase = phase_.load(std::memory_order_acquire);

@@ -35,6 +35,7 @@
 #include "optimism/adaptive_lead.hpp"
 #include "optimistic/shared.hpp"
 #include "pending_set.hpp"
+#include "spin_policy.hpp"
 #include "uavwarp/context.hpp"
 
 namespace uavwarp::detail::optimistic {
@@ -81,8 +82,8 @@ class Worker final : public Engine {
     // microseconds each time, and a yield there (a system call, slow under this VM's
     // hypervisor) took 16% of the samples and raised the idle time by a third. With more workers
     // than cores, spinning would hold a core another worker needs: yield early as before.
-    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-    spin_limit_ = sh.setup.threads <= cores ? std::max(1u, o.tuning.spin) : 64;
+    // At least one, so that spin = 0 still yields a few times before the first sleep.
+    spin_limit_ = std::max(1u, spin_limit(sh.setup.threads, o.tuning.spin));
   }
 
   void add_lp(Lp* lp) {
