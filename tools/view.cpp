@@ -320,7 +320,7 @@ struct Options {
 // argv[0] is "view". Nothing after --help.
 std::optional<Options> parse(int argc, char** argv) {
   Options o;
-  std::string dir, profile, assets;
+  std::string dir, port, profile, assets;
   CLI::App app(
       "Serve the Simulation Viewer for the run whose output directory is OUTDIR (what 'uavwarp "
       "run CONFIG --out OUTDIR' wrote) on http://127.0.0.1:PORT/ until Ctrl-C.",
@@ -329,11 +329,9 @@ std::optional<Options> parse(int argc, char** argv) {
       "exit status: 0 stopped by Ctrl-C, 1 could not listen, 2 bad usage or no such "
       "directory");
   app.add_option("OUTDIR", dir, "a run's output directory")->required();
-  app.add_option("--port", o.port,
-                 "port to listen on; 0 (the default) picks a free one, printed "
-                 "at start")
-      ->type_name("N")
-      ->check(CLI::Range(0, 65535));
+  app.add_option("--port", port,
+                 "port to listen on; 0 (the default) picks a free one, printed at start")
+      ->type_name("N");
   app.add_option("--profile", profile,
                  "the --profile CSV of the run (default: OUTDIR/profile.csv when present)")
       ->type_name("FILE");
@@ -342,6 +340,15 @@ std::optional<Options> parse(int argc, char** argv) {
                  "$UAVWARP_VIEWER_DIR)")
       ->type_name("DIR");
   if (uwcli::parse(app, argc, argv)) return std::nullopt;
+  if (app.count("--port") != 0) {
+    char* end = nullptr;
+    errno = 0;
+    const long p = std::strtol(port.c_str(), &end, 10);
+    if (port.empty() || *end != '\0' || errno != 0 || p < 0 || p > 65535)
+      throw UsageError("--port " + port + ": expected a port number 0-65535" +
+                       uwcli::see_help(app));
+    o.port = static_cast<int>(p);
+  }
   for (const char* flag : {"--profile", "--assets"})
     if (app.count(flag) != 0)
       uwcli::require_path(flag == std::string_view("--profile") ? profile : assets, flag, app);
