@@ -35,6 +35,7 @@ find_package(cereal REQUIRED)
 find_package(toml11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
+include(GNUInstallDirs)
 add_subdirectory(kernel)
 add_subdirectory(model)
 add_subdirectory(tools)

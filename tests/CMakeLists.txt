@@ -16,3 +16,8 @@ gtest_discover_tests(uavwarp_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 add_subdirectory(plots)
 # The Simulation Viewer in headless Chromium.
 add_subdirectory(viewer)
+# The installed package, used by an outside project (examples/). Not under the sanitizers: the
+# example is built as a plain outside project would be, and could not link a sanitized kernel.
+if(UAVWARP_SANITIZE STREQUAL "")
+  add_subdirectory(package)
+endif()

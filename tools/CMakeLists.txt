@@ -11,3 +11,4 @@ target_link_libraries(uavwarp PRIVATE uavwarp::model uavwarp::kernel PkgConfig::
 target_compile_definitions(uavwarp PRIVATE UAVWARP_VIEWER_DIR="${CMAKE_CURRENT_SOURCE_DIR}/viewer")
 # 'uavwarp compare' draws its figure with tools/plot_compare.py from the source tree.
 target_compile_definitions(uavwarp PRIVATE UAVWARP_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+install(TARGETS uavwarp RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -29,6 +29,7 @@
 #include "uavwarp/digest.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
+#include "uavwarp/version.hpp"
 #include "view.hpp"
 
 namespace {
@@ -44,7 +45,7 @@ constexpr const char* kHelp =
        uavwarp compare CONFIG [...]       run CONFIG sequentially, in lock-step and optimistically,
                                           check the fingerprints, tabulate and plot wall times
        uavwarp view OUTDIR [...]          open the Simulation Viewer on a run's output directory
-       uavwarp --help
+       uavwarp --help | --version
 
 Each subcommand lists its options with --help, e.g. 'uavwarp run --help' (--mode, --threads,
 --lps, --seed, --memory-mb, --set KEY=VALUE, --out, --stats-json, --profile, --message-log,
@@ -272,6 +273,10 @@ int dispatch(int argc, char** argv) {
   const std::string_view command = argv[1];
   if (command == "--help" || command == "-h" || command == "help") {
     std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (command == "--version") {
+    std::printf("uavwarp %s\n", uavwarp::kVersion);
     return 0;
   }
   if (command[0] == '-')
