@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include "cli_support.hpp"
+#include "uavwarp/version.hpp"
 
 #include <algorithm>
 #include <cstdlib>
@@ -187,6 +188,16 @@ TEST_F(CliTest, HelpExitsZero) {
         EXPECT_NE(r.out.find(n), std::string::npos) << n << "\n" << r.out;
     }
   }
+}
+
+// The version comes from project() in CMakeLists.txt, through the generated uavwarp/version.hpp.
+TEST_F(CliTest, VersionIsTheProjects) {
+  const Result r = run({"--version"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, std::string("uavwarp ") + uavwarp::kVersion + "\n");
+  EXPECT_EQ(std::string(uavwarp::kVersion), std::to_string(uavwarp::kVersionMajor) + "." +
+                                                std::to_string(uavwarp::kVersionMinor) + "." +
+                                                std::to_string(uavwarp::kVersionPatch));
 }
 
 // Every subcommand words the common mistakes alike, naming the flag, with exit status 2.
