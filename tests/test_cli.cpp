@@ -200,6 +200,30 @@ TEST_F(CliTest, VersionIsTheProjects) {
                                                 std::to_string(uavwarp::kVersionPatch));
 }
 
+// Copies started by an MPI launcher would each run the whole simulation into the same files:
+// every rank refuses before it reads or creates anything.
+TEST_F(CliTest, CopiesStartedByAnMpiLauncherAreRefused) {
+  for (const char* env :
+       {"OMPI_COMM_WORLD_SIZE=2 OMPI_COMM_WORLD_RANK=1", "PMI_SIZE=3 PMI_RANK=0"}) {
+    for (const char* sub : {"run", "validate", "sweep", "compare"}) {
+      std::string cmd = std::string("env ") + env + " ";
+      append_word(cmd, UAVWARP_BIN);
+      const Result r = uwcli::run_command(
+          cmd, {sub, p("tiny.toml"), "--out", p("outdir"), "--stats-json", p("stats.json")}, dir_);
+      EXPECT_EQ(r.code, 3) << env << " " << sub << ": " << r.err;
+      EXPECT_NE(r.err.find("uavwarp: error: started as rank"), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find("by an MPI launcher"), std::string::npos) << r.err;
+      EXPECT_EQ(r.out, "");
+      EXPECT_FALSE(fs::exists(path("outdir")));
+      EXPECT_FALSE(fs::exists(path("stats.json")));
+    }
+  }
+  // One rank is a single process like any other.
+  std::string cmd = "env OMPI_COMM_WORLD_SIZE=1 OMPI_COMM_WORLD_RANK=0 ";
+  append_word(cmd, UAVWARP_BIN);
+  EXPECT_EQ(uwcli::run_command(cmd, {"run", p("tiny.toml"), "--quiet"}, dir_).code, 0);
+}
+
 // Every subcommand words the common mistakes alike, naming the flag, with exit status 2.
 TEST_F(CliTest, EverySubcommandNamesTheBadFlag) {
   struct Case {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -299,9 +300,38 @@ int fail(int code, const char* message) {
   return code;
 }
 
+// The size and rank an MPI launcher gave this process (Open MPI's and MPICH's variables), or
+// size 1. This build runs in one process: N copies started by mpirun would each run the whole
+// simulation and write the same files over each other, so they are refused before anything is
+// read or created.
+struct Launch {
+  long size = 1, rank = 0;
+};
+Launch mpi_launch() {
+  const auto number = [](const char* name) -> long {
+    const char* v = std::getenv(name);
+    if (v == nullptr || *v == '\0') return -1;
+    char* end = nullptr;
+    const long n = std::strtol(v, &end, 10);
+    return *end == '\0' ? n : -1;
+  };
+  for (const auto& [size, rank] : {std::pair{"OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_RANK"},
+                                   std::pair{"PMI_SIZE", "PMI_RANK"}})
+    if (const long n = number(size); n > 0) return {n, std::max(0L, number(rank))};
+  return {};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (const Launch l = mpi_launch(); l.size > 1) {
+    const std::string msg = "started as rank " + std::to_string(l.rank) + " of " +
+                            std::to_string(l.size) +
+                            " by an MPI launcher, but this build runs in one process (running "
+                            "across processes is not available yet); start it without mpirun, or "
+                            "with -np 1";
+    return fail(3, msg.c_str());
+  }
   // Past a file-size limit a write then fails with EFBIG, which is reported and leaves the files
   // consistent, instead of the signal killing the process mid-record.
   ::signal(SIGXFSZ, SIG_IGN);
