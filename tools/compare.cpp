@@ -7,9 +7,10 @@
 //
 // The parent itself never builds a model: a forked child starts with the parent's resident memory
 // as its peak (Linux carries the larger peak across exec), which would inflate every run's RSS.
-// So the configuration check and the UAV model's target-free twin run in a forked helper, which
-// hands back the model's name, its lookahead and the twin's MNT; every run then gets that MNT as
-// metrics.mnt, as `uavwarp sweep` and bench_uav do (the twin sets metrics only, never the
+// So the configuration check and the model's auxiliary simulations (Model::prepare: the UAV
+// model's target-free twin) run in a forked helper, which hands back the model's name, its
+// lookahead and Model::auxiliary_results(); every run then gets those as --set overrides (the UAV
+// model: metrics.mnt, as `uavwarp sweep` and bench_uav do; the twin sets metrics only, never the
 // committed events or the fingerprint), instead of running the twin once per repetition.
 #include "compare.hpp"
 
@@ -39,7 +40,6 @@
 #include "cli.hpp"
 
 #include "registry.hpp"
-#include "uav/uav_model.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
@@ -186,7 +186,7 @@ int spawn(const std::vector<std::string>& args, const std::string& exe, const st
 struct Probe {
   std::string model;
   double lookahead = 0;
-  std::optional<double> mnt;  // the UAV model's MNT, for every run
+  std::vector<std::string> auxiliary;  // Model::auxiliary_results(), for every run
 };
 
 // In the helper: the configuration read exactly as `uavwarp run` reads it with the flags the
@@ -207,10 +207,10 @@ json probe_here(const Args& a) {
     auto model = models::make_model(config, o);
     config.check_unknown();
     json j = {{"model", std::string(model->name())}, {"lookahead", model->lookahead()}};
-    if (auto* uav = dynamic_cast<uav::UavModel*>(model.get())) {
-      uav->prepare(o);  // the target-free twin, unless the config gives metrics.mnt
-      if (uav->metrics().mnt > 0) j["mnt"] = uav->metrics().mnt;
-    }
+    // The model's auxiliary simulations (the UAV model's target-free twin) run once, here; every
+    // repetition is handed what they found.
+    model->prepare(o);
+    j["auxiliary"] = model->auxiliary_results();
     return j;
   } catch (const ConfigError& e) {
     return {{"status", 2}, {"error", e.what()}};
@@ -256,7 +256,7 @@ Probe probe(const Args& a) {
   Probe p;
   p.model = j.at("model").get<std::string>();
   p.lookahead = j.at("lookahead").get<double>();
-  if (j.contains("mnt")) p.mnt = j.at("mnt").get<double>();
+  p.auxiliary = j.at("auxiliary").get<std::vector<std::string>>();
   return p;
 }
 
@@ -302,12 +302,6 @@ std::string tail(std::string text) {
   return text.empty() ? "(no message)" : text;
 }
 
-std::string format_double(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
-
 Sample run_once(const Args& a, const Probe& p, const Configuration& c, unsigned round,
                 const fs::path& tmp) {
   const fs::path stats = tmp / "stats.json", log = tmp / "run.log";
@@ -315,7 +309,7 @@ Sample run_once(const Args& a, const Probe& p, const Configuration& c, unsigned 
   fs::remove(stats, ec);
   std::vector<std::string> args = {"uavwarp", "run", a.config};
   for (const std::string& s : a.sets) args.insert(args.end(), {"--set", s});
-  if (p.mnt) args.insert(args.end(), {"--set", "metrics.mnt=" + format_double(*p.mnt)});
+  for (const std::string& r : p.auxiliary) args.insert(args.end(), {"--set", r});
   // After the --sets: in `run`, later overrides win, and these are what the row says it ran.
   args.insert(args.end(), {"--mode", std::string(uavwarp::to_string(c.mode)), "--threads",
                            std::to_string(c.threads), "--lps", std::to_string(c.lps), "--quiet",
@@ -501,7 +495,7 @@ int compare(const Args& a) {
 
   std::printf("uavwarp compare: %s (model %s, lookahead %g", a.config.c_str(), p.model.c_str(),
               p.lookahead);
-  if (p.mnt) std::printf(", MNT %.6g s from the target-free twin", *p.mnt);
+  for (const std::string& r : p.auxiliary) std::printf(", %s from its auxiliary runs", r.c_str());
   std::printf("), %u rep%s in interleaved rounds\n", a.reps, a.reps == 1 ? "" : "s");
   std::fflush(stdout);
 

@@ -123,6 +123,15 @@ void UavModel::prepare(const RunOptions& options, Auxiliary how) {
   mnt_known_ = true;
 }
 
+std::vector<std::string> UavModel::auxiliary_results() const {
+  if (!(metrics_.mnt > 0)) return {};
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", metrics_.mnt);
+  std::string v = b;
+  if (v.find_first_of(".eEn") == std::string::npos) v += ".0";  // a TOML float, not an integer
+  return {"metrics.mnt=" + v};
+}
+
 UavModel::~UavModel() {
   // A run that ended early (an error) does not wait for the twin to reach its end time.
   twin_stop_.store(true, std::memory_order_relaxed);
@@ -242,8 +251,7 @@ void UavModel::write_tables() {
     t += served + "\n";
   }
   if (!write_file_atomically(out_dir_ + "/targets.csv", t, output_status())) return;
-  write_file_atomically(out_dir_ + "/metrics.json", metrics_json(metrics_),
-                        output_status());
+  write_file_atomically(out_dir_ + "/metrics.json", metrics_json(metrics_), output_status());
 }
 
 void UavModel::write_summary(const RunStats* stats) {

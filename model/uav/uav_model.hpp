@@ -42,6 +42,7 @@ class UavModel final : public Model {
   void open_outputs(const std::string& out_dir) override;
   void prepare(const RunOptions& options, Auxiliary how = Auxiliary::before) override;
   double auxiliary_wall_seconds() const override { return twin_wall_seconds_; }
+  std::vector<std::string> auxiliary_results() const override;
   void after_run(const RunStats& stats) override;
   void on_commit(const OutputRecord& record) override;
   std::uint64_t finish() override;

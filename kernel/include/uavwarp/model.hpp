@@ -70,6 +70,11 @@ class Model {
   }
   // Wall time those auxiliary simulations took (reported as twin_wall_seconds; 0: none ran).
   virtual double auxiliary_wall_seconds() const { return 0.0; }
+  // After prepare(Auxiliary::before): config assignments ("key=value", TOML values) that hand what
+  // the auxiliary simulations found to another run of the same config, which then need not run
+  // them again (`uavwarp compare` gives them to every repetition; the UAV model:
+  // metrics.mnt=<the twin's MNT>). They must not change any result.
+  virtual std::vector<std::string> auxiliary_results() const { return {}; }
   // Called once after a successful run with the kernel's statistics (e.g. to write a summary).
   virtual void after_run(const RunStats& stats) { (void)stats; }
 
