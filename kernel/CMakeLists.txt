@@ -1,6 +1,7 @@
 add_library(uavwarp_kernel
   src/run.cpp
   src/config.cpp
+  src/model_factory.cpp
   src/config_text.cpp
   src/read_run_options.cpp
   src/string_literal.cpp

@@ -6,18 +6,22 @@
 
 namespace uavwarp::models {
 
-std::vector<std::string_view> model_names() {
-  return {"phold", "uav"};
+std::vector<ModelFactory> builtin() {
+  return {
+      {"phold",
+       [](Config& config, const RunOptions&) -> std::unique_ptr<Model> {
+         return std::make_unique<phold::PholdModel>(phold::read_params(config));
+       }},
+      {"uav",
+       [](Config& config, const RunOptions& options) -> std::unique_ptr<Model> {
+         const uav::Params p = uav::read_params(config);
+         return std::make_unique<uav::UavModel>(p, options, config.listing(), config.path());
+       }},
+  };
 }
 
 std::unique_ptr<Model> make_model(Config& config, const RunOptions& options) {
-  const std::string name = config.require_string("model", model_names());
-  if (name == "phold") return std::make_unique<phold::PholdModel>(phold::read_params(config));
-  if (name == "uav") {
-    const uav::Params p = uav::read_params(config);
-    return std::make_unique<uav::UavModel>(p, options, config.listing(), config.path());
-  }
-  throw ConfigError(config.path() + ": key 'model': unknown model '" + name + "'");
+  return uavwarp::make_model(builtin(), config, options);
 }
 
 }  // namespace uavwarp::models

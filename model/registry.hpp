@@ -2,17 +2,19 @@
 #pragma once
 
 #include <memory>
-#include <string_view>
 #include <vector>
 
 #include "uavwarp/config.hpp"
 #include "uavwarp/model.hpp"
+#include "uavwarp/model_factory.hpp"
 #include "uavwarp/run.hpp"
 
 namespace uavwarp::models {
 
+// PHOLD and the UAV model, for uavwarp::cli_main and make_model.
+std::vector<ModelFactory> builtin();
+
 // Reads `model` and the model's own section from `config` and builds it (throws ConfigError).
 std::unique_ptr<Model> make_model(Config& config, const RunOptions& options);
-std::vector<std::string_view> model_names();
 
 }  // namespace uavwarp::models

@@ -37,10 +37,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cli.hpp"
+#include "command_line.hpp"
 
-#include "registry.hpp"
 #include "uavwarp/config.hpp"
+#include "uavwarp/model_factory.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
 
@@ -191,7 +191,7 @@ struct Probe {
 
 // In the helper: the configuration read exactly as `uavwarp run` reads it with the flags the
 // runs will get, so that a bad key or value fails here, before anything exists on disk.
-json probe_here(const Args& a) {
+json probe_here(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   using namespace uavwarp;
   try {
     Config config = Config::load(a.config);
@@ -204,7 +204,7 @@ json probe_here(const Args& a) {
     config.set("kernel.mode=sequential", "--mode");
     RunOptions o = read_run_options(config);
     o.progress = false;
-    auto model = models::make_model(config, o);
+    auto model = make_model(models, config, o);
     config.check_unknown();
     json j = {{"model", std::string(model->name())}, {"lookahead", model->lookahead()}};
     // The model's auxiliary simulations (the UAV model's target-free twin) run once, here; every
@@ -221,7 +221,7 @@ json probe_here(const Args& a) {
   }
 }
 
-Probe probe(const Args& a) {
+Probe probe(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   int fd[2];
   if (::pipe(fd) != 0) throw Failure(1, std::string("pipe: ") + std::strerror(errno));
   std::fflush(nullptr);
@@ -230,7 +230,8 @@ Probe probe(const Args& a) {
   if (pid == 0) {
     ::close(fd[0]);
     // A config path or value need not be UTF-8: replaced rather than thrown on.
-    const std::string text = probe_here(a).dump(-1, ' ', false, json::error_handler_t::replace);
+    const std::string text =
+        probe_here(a, models).dump(-1, ' ', false, json::error_handler_t::replace);
     for (std::size_t put = 0; put < text.size();) {
       const ssize_t n = ::write(fd[1], text.data() + put, text.size() - put);
       if (n <= 0) break;
@@ -449,7 +450,9 @@ bool plot(const fs::path& csv, const fs::path& png) {
   fs::remove(png, ec);  // a figure of an earlier comparison must not pass for this one's
   const char* env = std::getenv("UAVWARP_PYTHON");
   const std::string python = env && *env ? env : "/usr/bin/python3";
-  const std::string script = std::string(UAVWARP_TOOLS_DIR) + "/plot_compare.py";
+  const std::string script =
+      uwcli::data_path(std::string(UAVWARP_TOOLS_DIR) + "/plot_compare.py", "plot_compare.py")
+          .string();
   const int status =
       spawn({python, script, csv.string(), "--out", png.string()}, python, "/dev/null", "");
   if (status == 0 && fs::is_regular_file(png, ec)) return true;
@@ -459,7 +462,7 @@ bool plot(const fs::path& csv, const fs::path& png) {
   return false;
 }
 
-int compare(const Args& a) {
+int compare(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   // On a terminal only: the line is erased once the check is done, so that a message on stderr
   // starts its own line in a log either way.
   const bool tty = ::isatty(2);
@@ -471,7 +474,7 @@ int compare(const Args& a) {
         if (on) std::fputs("\r\033[K", stderr);
       }
     } erase{tty};
-    return probe(a);
+    return probe(a, models);
   }();
   const bool lockstep_skipped = !(p.lookahead > 0);
 
@@ -543,7 +546,7 @@ int compare(const Args& a) {
 
 }  // namespace
 
-int compare_main(int argc, char** argv) {
+int compare_main(int argc, char** argv, std::span<const uavwarp::ModelFactory> models) {
   auto fail = [](int status, const char* message) {
     std::fflush(stdout);
     if (g_progress_shown) std::fputc('\n', stderr);
@@ -553,7 +556,7 @@ int compare_main(int argc, char** argv) {
   try {
     const auto a = parse(argc, argv);
     if (!a) return 0;
-    return compare(*a);
+    return compare(*a, models);
   } catch (const UsageError& e) {
     return fail(2, e.what());
   } catch (const Failure& e) {

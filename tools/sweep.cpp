@@ -33,7 +33,7 @@
 #include <toml.hpp>
 #include <vector>
 
-#include "cli.hpp"
+#include "command_line.hpp"
 #include "registry.hpp"
 #include "uav/uav_model.hpp"
 #include "uavwarp/config.hpp"

@@ -24,7 +24,7 @@
 #include <string_view>
 #include <thread>
 
-#include "cli.hpp"
+#include "command_line.hpp"
 
 #ifndef UAVWARP_VIEWER_DIR
 #define UAVWARP_VIEWER_DIR ""
@@ -360,7 +360,7 @@ std::optional<Options> parse(int argc, char** argv) {
     throw UsageError("OUTDIR " + o.dir.string() + ": no such directory");
   if (o.assets.empty()) {
     const char* env = std::getenv("UAVWARP_VIEWER_DIR");
-    o.assets = env && *env ? env : UAVWARP_VIEWER_DIR;
+    o.assets = env && *env ? fs::path(env) : uwcli::data_path(UAVWARP_VIEWER_DIR, "viewer");
   }
   if (!fs::is_regular_file(o.assets / "src" / "index.html", ec))
     throw UsageError("--assets " + o.assets.string() +

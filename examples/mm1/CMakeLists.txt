@@ -19,13 +19,17 @@ add_library(mm1_model STATIC mm1.cpp)
 target_compile_options(mm1_model PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(mm1_model PUBLIC uavwarp::kernel)
 
+# The uavwarp command line over this model (uavwarp::cli).
 add_executable(mm1 main.cpp)
 target_compile_options(mm1 PRIVATE -Wall -Wextra -Wpedantic)
-target_link_libraries(mm1 PRIVATE mm1_model)
+target_link_libraries(mm1 PRIVATE mm1_model uavwarp::cli)
 
 enable_testing()
 add_executable(mm1_tests test_mm1.cpp)
 target_compile_options(mm1_tests PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(mm1_tests PRIVATE mm1_model GTest::gtest_main)
+target_compile_definitions(mm1_tests PRIVATE MM1_BIN="$<TARGET_FILE:mm1>"
+                                             MM1_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/mm1.toml")
+add_dependencies(mm1_tests mm1)
 include(GoogleTest)
 gtest_discover_tests(mm1_tests DISCOVERY_TIMEOUT 30)

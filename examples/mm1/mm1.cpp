@@ -8,6 +8,7 @@
 #include "uavwarp/actor.hpp"
 #include "uavwarp/context.hpp"
 #include "uavwarp/digest.hpp"
+#include "uavwarp/output.hpp"
 
 namespace mm1 {
 
@@ -88,6 +89,24 @@ void validate(const Params& p) {
     throw std::invalid_argument("tick must be >= transit");
 }
 
+Params read_params(uavwarp::Config& c) {
+  Params p;
+  const double inf = std::numeric_limits<double>::infinity();
+  p.stations = static_cast<std::uint32_t>(c.get_int("mm1.stations", p.stations, 1, 1 << 20));
+  p.arrival_rate = c.get_double("mm1.arrival_rate", p.arrival_rate, 1e-9, inf);
+  p.service_rate = c.get_double("mm1.service_rate", p.service_rate, 1e-9, inf);
+  p.exit_prob = c.get_double("mm1.exit_prob", p.exit_prob, 1e-9, 1.0);
+  p.transit = c.get_double("mm1.transit", p.transit, 1e-9, 1e9);
+  p.tick = c.get_double("mm1.tick", p.tick, 1e-9, 1e9);
+  p.warmup = c.get_double("mm1.warmup", p.warmup, 0.0, inf);
+  try {
+    validate(p);  // what a range alone cannot say: tick >= transit
+  } catch (const std::invalid_argument& e) {
+    throw uavwarp::ConfigError(c.path() + ": [mm1]: " + e.what());
+  }
+  return p;
+}
+
 Network::Network(const Params& p) : params_(p) {
   validate(params_);
   stations_.reserve(p.stations);
@@ -128,6 +147,16 @@ std::uint64_t Network::finish() {
     d.add(s->state.busy_until).add(s->state.next_arrival).add(s->state.served).add(s->state.exits);
   d.add(jobs_).add(time_sum_);
   return d.value();
+}
+
+void Network::after_run(const uavwarp::RunStats&) {
+  if (out_dir_.empty()) return;
+  std::string text;
+  // %.17g: every digit, so files from two runs compare byte for byte.
+  uavwarp::append_format(text, "{\n  \"jobs\": %llu,\n  \"mean_time_in_system\": %.17g,\n",
+                         static_cast<unsigned long long>(jobs_), mean_time_in_system());
+  uavwarp::append_format(text, "  \"jackson\": %.17g\n}\n", theory());
+  uavwarp::write_file_atomically(out_dir_ + "/mm1.json", text, output_status());
 }
 
 double Network::mean_time_in_system() const {

@@ -18,7 +18,9 @@
 #include <string_view>
 #include <vector>
 
+#include "uavwarp/config.hpp"
 #include "uavwarp/model.hpp"
+#include "uavwarp/run.hpp"
 
 namespace mm1 {
 
@@ -40,6 +42,10 @@ struct Params {
 
 // Throws std::invalid_argument for parameters the kernel or the model cannot run with.
 void validate(const Params& p);
+
+// The [mm1] section of a config (keys as in Params), for uavwarp::cli_main; a bad value is a
+// ConfigError naming the file, the line and the key.
+Params read_params(uavwarp::Config& config);
 
 // ---- messages ----
 // A station's reminder to itself to release the next stretch of its external arrival stream.
@@ -84,6 +90,9 @@ class Network final : public uavwarp::Model {
   std::string message_name(MsgType type) const override;
   void on_commit(const uavwarp::OutputRecord& record) override;
   std::uint64_t finish() override;
+  // With --out DIR, the metric goes to DIR/mm1.json after the run.
+  void open_outputs(const std::string& out_dir) override { out_dir_ = out_dir; }
+  void after_run(const uavwarp::RunStats& stats) override;
 
   // Jobs that left after entering at or after warmup, and their mean time in system.
   std::uint64_t jobs() const { return jobs_; }
@@ -100,6 +109,7 @@ class Network final : public uavwarp::Model {
   // Sums in commit order, which is the same in every mode: so is the floating-point result.
   std::uint64_t jobs_ = 0;
   double time_sum_ = 0.0;
+  std::string out_dir_;
 };
 
 }  // namespace mm1

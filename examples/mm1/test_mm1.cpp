@@ -3,7 +3,14 @@
 // output; the runs vary the mode, the thread count, the LP count and the partition.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include "mm1.hpp"
@@ -110,6 +117,50 @@ TEST(Mm1, ParametersThatBreakTheLookaheadAreRefused) {
   p = small_network();
   p.transit = 0;
   EXPECT_THROW(mm1::Network{p}, std::invalid_argument);
+}
+
+// The same model behind the uavwarp command line (main.cpp): the config, its keys, --set, the
+// modes and --out work as for uavwarp's own models, and the files agree across modes.
+std::string read(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string fingerprint_in(const std::string& stats) {
+  const auto at = stats.find("\"fingerprint\": \"");
+  return at == std::string::npos ? "" : stats.substr(at + 16, 16);
+}
+
+TEST(Mm1, TheCommandLineRunsItInEveryModeWithTheSameFiles) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("mm1-cli-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::string reference_metric, reference_fp;
+  for (const char* mode : {"sequential", "lockstep", "optimistic"}) {
+    const auto out = dir / mode;
+    const std::string cmd = std::string(MM1_BIN) + " run " + MM1_CONFIG + " --mode " + mode +
+                            " --threads 2 --lps 4 --set mm1.transit=0.02 --set run.end_time=300" +
+                            " --quiet --out " + out.string();
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    const std::string metric = read(out / "mm1.json");
+    const std::string fp = fingerprint_in(read(out / "stats.json"));
+    ASSERT_NE(metric.find("\"mean_time_in_system\""), std::string::npos) << metric;
+    ASSERT_EQ(fp.size(), 16u);
+    if (reference_metric.empty()) {
+      reference_metric = metric;
+      reference_fp = fp;
+    }
+    EXPECT_EQ(metric, reference_metric) << mode;
+    EXPECT_EQ(fp, reference_fp) << mode;
+  }
+  // A misspelled key is an error naming it, with the exit status of a bad configuration.
+  const std::string bad = std::string(MM1_BIN) + " validate " + MM1_CONFIG +
+                          " --set mm1.transitt=0.1 2>" + (dir / "err").string();
+  EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 2);
+  EXPECT_NE(read(dir / "err").find("mm1.transitt"), std::string::npos) << read(dir / "err");
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -26,5 +27,14 @@ void require_path(const std::string& value, const std::string& flag, const CLI::
 
 // " (see 'uavwarp SUBCOMMAND --help')" for the app named "uavwarp SUBCOMMAND".
 std::string see_help(const CLI::App& app);
+
+// PREFIX/share/uavwarp for an installed program (PREFIX/bin/NAME), where `cmake --install` puts
+// the viewer's assets and compare's plotting script.
+std::filesystem::path installed_data_dir();
+
+// `built_in` when it exists (this build's source tree), else the same relative path under
+// installed_data_dir().
+std::filesystem::path data_path(const std::filesystem::path& built_in,
+                                const std::filesystem::path& relative);
 
 }  // namespace uwcli

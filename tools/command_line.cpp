@@ -1,4 +1,4 @@
-#include "cli.hpp"
+#include "command_line.hpp"
 
 #include <cstdio>
 #include <string_view>
@@ -51,6 +51,21 @@ std::optional<int> parse(CLI::App& app, int argc, char** argv) {
 void require_path(const std::string& value, const std::string& flag, const CLI::App& app) {
   if (value.empty())
     throw UsageError("option '" + flag + "' needs a non-empty path" + see_help(app));
+}
+
+std::filesystem::path installed_data_dir() {
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return {};
+  return exe.parent_path().parent_path() / "share" / "uavwarp";
+}
+
+std::filesystem::path data_path(const std::filesystem::path& built_in,
+                                const std::filesystem::path& relative) {
+  std::error_code ec;
+  if (std::filesystem::exists(built_in, ec)) return built_in;
+  const auto installed = installed_data_dir() / relative;
+  return std::filesystem::exists(installed, ec) ? installed : built_in;
 }
 
 }  // namespace uwcli

@@ -1,4 +1,5 @@
-// The uavwarp command line: run or validate a TOML configuration.
+// The uavwarp command line (uavwarp/cli.hpp): run or validate a TOML configuration, and hand
+// compare, view and any extra subcommand their arguments.
 //
 // Exit status: 0 ok, 1 an output could not be written, 2 bad usage or configuration,
 // 3 the run failed (model error, mode not available). Nothing is created on disk until the
@@ -22,10 +23,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cli.hpp"
+#include "command_line.hpp"
 #include "compare.hpp"
-#include "registry.hpp"
-#include "sweep.hpp"
+#include "uavwarp/cli.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/digest.hpp"
 #include "uavwarp/output.hpp"
@@ -39,28 +39,37 @@ using uavwarp::Config;
 using uavwarp::ConfigError;
 using uavwarp::RunError;
 
-constexpr const char* kHelp =
-    R"(usage: uavwarp run CONFIG [options]       run the simulation CONFIG describes
-       uavwarp validate CONFIG [options]  check CONFIG, print every effective value
-       uavwarp sweep SWEEP.toml [...]     run a grid of scenarios
-       uavwarp compare CONFIG [...]       run CONFIG sequentially, in lock-step and optimistically,
-                                          check the fingerprints, tabulate and plot wall times
-       uavwarp view OUTDIR [...]          open the Simulation Viewer on a run's output directory
-       uavwarp --help | --version
-
-Each subcommand lists its options with --help, e.g. 'uavwarp run --help' (--mode, --threads,
---lps, --seed, --memory-mb, --set KEY=VALUE, --out, --stats-json, --profile, --message-log,
---quiet).
-
-exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 run error
-)";
+// The top-level --help: every subcommand, the extra ones too.
+std::string help_text(std::span<const uavwarp::Subcommand> extra) {
+  std::string o =
+      "usage: uavwarp run CONFIG [options]       run the simulation CONFIG describes\n"
+      "       uavwarp validate CONFIG [options]  check CONFIG, print every effective value\n";
+  for (const auto& x : extra) {
+    std::string head = "       uavwarp " + x.name + " " + x.arguments;
+    head.resize(std::max<std::size_t>(head.size() + 1, 42), ' ');
+    o += head + x.summary + "\n";
+  }
+  o += "       uavwarp compare CONFIG [...]       run CONFIG sequentially, in lock-step and "
+       "optimistically,\n"
+       "                                          check the fingerprints, tabulate and plot wall "
+       "times\n"
+       "       uavwarp view OUTDIR [...]          open the Simulation Viewer on a run's output "
+       "directory\n"
+       "       uavwarp --help | --version\n\n"
+       "Each subcommand lists its options with --help, e.g. 'uavwarp run --help' (--mode, "
+       "--threads,\n--lps, --seed, --memory-mb, --set KEY=VALUE, --out, --stats-json, --profile, "
+       "--message-log,\n--quiet).\n\n"
+       "exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 run error\n";
+  return o;
+}
 
 constexpr const char* kExitStatus =
     "exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 run error";
 
 using uwcli::UsageError;
-// A directory could not be created after the configuration was accepted: exit 1.
-struct OutputError : std::runtime_error {
+// The output directory or a file in it could not be set up after the configuration was accepted:
+// exit 1.
+struct OutputSetupError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 using uavwarp::PendingResultFile;
@@ -147,11 +156,11 @@ struct Checked {
   std::unique_ptr<uavwarp::Model> model;
 };
 
-Checked check(const Args& a) {
+Checked check(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   Config config = Config::load(a.config);
   for (const auto& [assignment, origin] : a.overrides) config.set(assignment, origin);
   uavwarp::RunOptions options = uavwarp::read_run_options(config);
-  auto model = uavwarp::models::make_model(config, options);
+  auto model = uavwarp::make_model(models, config, options);
   config.check_unknown();
   return {std::move(config), options, std::move(model)};
 }
@@ -175,8 +184,8 @@ void make_out_dir(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec || !std::filesystem::is_directory(dir))
-    throw OutputError(dir + ": cannot create directory: " +
-                      (ec ? ec.message() : std::string("a file of that name exists")));
+    throw OutputSetupError(dir + ": cannot create directory: " +
+                           (ec ? ec.message() : std::string("a file of that name exists")));
 }
 
 // stats.json of a run stopped by an output failure: nothing in it claims success.
@@ -202,8 +211,8 @@ void print_summary(const uavwarp::RunStats& s) {
   std::printf("  fingerprint %s\n", uavwarp::to_hex(s.fingerprint).c_str());
 }
 
-int run(const Args& a) {
-  Checked c = check(a);
+int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
+  Checked c = check(a, models);
   c.options.progress = !a.quiet;
   c.options.profile_path = a.profile;
   c.options.message_log_path = a.message_log;
@@ -229,12 +238,12 @@ int run(const Args& a) {
       if (in_out && !same_file(a.stats_json, own))
         stats_files.push_back(std::make_unique<PendingResultFile>(a.stats_json));
     }
-  } catch (const OutputError&) {
+  } catch (const OutputSetupError&) {
     throw;
   } catch (const uavwarp::OutputError&) {
     throw;
   } catch (const std::exception& e) {
-    throw OutputError(e.what());
+    throw OutputSetupError(e.what());
   }
 
   try {
@@ -243,7 +252,7 @@ int run(const Args& a) {
     } catch (const uavwarp::OutputError&) {
       throw;
     } catch (const std::exception& e) {
-      throw OutputError(e.what());
+      throw OutputSetupError(e.what());
     }
     uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
     stats.twin_wall_seconds = c.model->auxiliary_wall_seconds();
@@ -267,13 +276,15 @@ int run(const Args& a) {
   return 0;
 }
 
-int dispatch(int argc, char** argv) {
-  const std::string expected =
-      "expected 'run', 'validate', 'sweep', 'compare' or 'view' (see 'uavwarp --help')";
+int dispatch(int argc, char** argv, std::span<const uavwarp::ModelFactory> models,
+             std::span<const uavwarp::Subcommand> extra) {
+  std::string expected = "expected 'run', 'validate', ";
+  for (const auto& x : extra) expected += "'" + x.name + "', ";
+  expected += "'compare' or 'view' (see 'uavwarp --help')";
   if (argc < 2) throw UsageError("missing subcommand: " + expected);
   const std::string_view command = argv[1];
   if (command == "--help" || command == "-h" || command == "help") {
-    std::fputs(kHelp, stdout);
+    std::fputs(help_text(extra).c_str(), stdout);
     return 0;
   }
   if (command == "--version") {
@@ -287,11 +298,11 @@ int dispatch(int argc, char** argv) {
   const auto a = parse_args(argc - 1, argv + 1);
   if (!a) return 0;
   if (a->command == "validate") {
-    const Checked c = check(*a);
+    const Checked c = check(*a, models);
     std::fputs(c.config.listing().c_str(), stdout);
     return 0;
   }
-  return run(*a);
+  return run(*a, models);
 }
 
 int fail(int code, const char* message) {
@@ -323,7 +334,8 @@ Launch mpi_launch() {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int uavwarp::cli_main(int argc, char** argv, std::span<const ModelFactory> models,
+                      std::span<const Subcommand> extra) {
   if (const Launch l = mpi_launch(); l.size > 1) {
     const std::string msg = "started as rank " + std::to_string(l.rank) + " of " +
                             std::to_string(l.size) +
@@ -335,19 +347,22 @@ int main(int argc, char** argv) {
   // Past a file-size limit a write then fails with EFBIG, which is reported and leaves the files
   // consistent, instead of the signal killing the process mid-record.
   ::signal(SIGXFSZ, SIG_IGN);
-  if (argc >= 2 && std::string_view(argv[1]) == "sweep") return sweep_main(argc - 1, argv + 1);
-  if (argc >= 2 && std::string_view(argv[1]) == "compare") return compare_main(argc - 1, argv + 1);
-  if (argc >= 2 && std::string_view(argv[1]) == "view")
-    return uavwarp::view::view_main(argc - 1, argv + 1);
+  if (argc >= 2) {
+    const std::string_view command = argv[1];
+    for (const auto& x : extra)
+      if (command == x.name) return x.main(argc - 1, argv + 1);
+    if (command == "compare") return compare_main(argc - 1, argv + 1, models);
+    if (command == "view") return uavwarp::view::view_main(argc - 1, argv + 1);
+  }
   try {
-    return dispatch(argc, argv);
+    return dispatch(argc, argv, models, extra);
   } catch (const UsageError& e) {
     return fail(2, e.what());
   } catch (const ConfigError& e) {
     return fail(2, e.what());
   } catch (const RunError& e) {
     return fail(3, e.what());
-  } catch (const OutputError& e) {
+  } catch (const OutputSetupError& e) {
     return fail(1, e.what());
   } catch (const uavwarp::OutputError& e) {
     return fail(1, e.what());
