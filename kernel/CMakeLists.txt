@@ -2,6 +2,7 @@ add_library(uavwarp_kernel
   src/run.cpp
   src/config.cpp
   src/model_factory.cpp
+  src/check.cpp
   src/config_text.cpp
   src/read_run_options.cpp
   src/string_literal.cpp

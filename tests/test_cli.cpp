@@ -224,6 +224,17 @@ TEST_F(CliTest, CopiesStartedByAnMpiLauncherAreRefused) {
   EXPECT_EQ(uwcli::run_command(cmd, {"run", p("tiny.toml"), "--quiet"}, dir_).code, 0);
 }
 
+// The model author's check from the command line (the check itself: test_check_determinism.cpp).
+TEST_F(CliTest, CheckDeterminismRunsBothModesAndWritesNothing) {
+  const Result r = run({"run", p("tiny.toml"), "--check-determinism", "--set", "phold.actors=256"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("determinism check: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("passed: every committed message and the fingerprint"), std::string::npos)
+      << r.out;
+  expect_rejected({"run", p("tiny.toml"), "--check-determinism"},
+                  {"--check-determinism writes no files: drop --out"});
+}
+
 // Every subcommand words the common mistakes alike, naming the flag, with exit status 2.
 TEST_F(CliTest, EverySubcommandNamesTheBadFlag) {
   struct Case {

@@ -1186,7 +1186,7 @@ TEST(CommitMerger, PartialDeliveryOfABatchFromSeveralLpsLosesNothing) {
   // as 1, 4, 2, 3; its order index as 1, 2, 3, 4. Another worker has reported GVT 2.5 only, so
   // the merger may deliver 1 and 2 now and must keep 3 and 4 for later.
   ScriptModel m(1);
-  CommitSink sink(m, "");
+  CommitSink sink(m, uavwarp::RunOptions{});
   CommitMerger merger(1);
   merger.add(0, make_batch({{1.0, 4.0}, {2.0, 3.0}}));
   merger.deliver_below(2.5, sink);
@@ -1203,7 +1203,7 @@ TEST(CommitMerger, RandomBatchesAndBoundsDeliverEachRecordOnceInKeyOrder) {
   for (int trial = 0; trial < 200; ++trial) {
     const std::size_t sources = 1 + g() % 3;
     ScriptModel m(1);
-    CommitSink sink(m, "");
+    CommitSink sink(m, uavwarp::RunOptions{});
     CommitMerger merger(sources);
     std::vector<double> all;
     std::vector<double> next_t(sources * 4, 0.0);

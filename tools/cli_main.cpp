@@ -25,6 +25,7 @@
 
 #include "command_line.hpp"
 #include "compare.hpp"
+#include "uavwarp/check.hpp"
 #include "uavwarp/cli.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/digest.hpp"
@@ -80,6 +81,7 @@ struct Args {
   std::vector<std::pair<std::string, std::string>> overrides;  // (assignment, origin)
   std::string out_dir, stats_json, profile, message_log;
   bool quiet = false;
+  bool check_determinism = false;
 };
 
 // Flags that stand for one config key: each becomes an override where it stands on the line, so
@@ -143,9 +145,19 @@ std::optional<Args> parse_args(int argc, char** argv) {
   for (const PathFlag& f : kPathFlags)
     app.add_option(f.flag, a.*f.member, f.help)->type_name(f.value_name);
   app.add_flag("--quiet", a.quiet, "no progress line and no summary");
+  if (a.command == "run")
+    app.add_flag("--check-determinism", a.check_determinism,
+                 "for model authors: run sequentially, then optimistically with rollbacks "
+                 "provoked, and report the first committed message that differs (exit 3); "
+                 "writes no files");
   if (const auto code = uwcli::parse(app, argc, argv)) return std::nullopt;
-  for (const PathFlag& f : kPathFlags)
-    if (app.count(f.flag) != 0) uwcli::require_path(a.*f.member, f.flag, app);
+  for (const PathFlag& f : kPathFlags) {
+    if (app.count(f.flag) == 0) continue;
+    uwcli::require_path(a.*f.member, f.flag, app);
+    if (a.check_determinism)
+      throw UsageError(std::string("--check-determinism writes no files: drop ") + f.flag +
+                       uwcli::see_help(app));
+  }
   return a;
 }
 
@@ -211,7 +223,17 @@ void print_summary(const uavwarp::RunStats& s) {
   std::printf("  fingerprint %s\n", uavwarp::to_hex(s.fingerprint).c_str());
 }
 
+// --check-determinism: the same config built afresh for each of the check's runs.
+int check_determinism(const Args& a, std::span<const uavwarp::ModelFactory> models) {
+  Checked c = check(a, models);
+  const auto report = uavwarp::check_determinism(
+      [&] { return uavwarp::make_model(models, c.config, c.options); }, c.options);
+  std::fputs(report.describe().c_str(), stdout);
+  return report.passed() ? 0 : 3;
+}
+
 int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
+  if (a.check_determinism) return check_determinism(a, models);
   Checked c = check(a, models);
   c.options.progress = !a.quiet;
   c.options.profile_path = a.profile;

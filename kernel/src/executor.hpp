@@ -18,10 +18,14 @@ namespace uavwarp::detail {
 
 // The reserved channel that carries the committed message log through the output path.
 inline constexpr ChannelId kMessageLogChannel = 0xFFFF;
+// No padding: the record's bytes travel through the commit merge as they are.
 struct MessageLogRecord {
+  std::uint64_t digest;  // the event's payload digest (check_determinism compares it)
   ActorId dst;
   MsgType type;
+  std::uint16_t unused = 0;
 };
+static_assert(sizeof(MessageLogRecord) == 16);
 
 struct Setup {
   Model& model;
@@ -74,7 +78,7 @@ class Fingerprint {
 // executor when an output has failed, so that the run stops.
 class CommitSink {
  public:
-  CommitSink(Model& model, const std::string& message_log_path);
+  CommitSink(Model& model, const RunOptions& options);
   CommitSink(const CommitSink&) = delete;
   CommitSink& operator=(const CommitSink&) = delete;
   void deliver(const OutputRecord& r);
@@ -87,6 +91,7 @@ class CommitSink {
  private:
   Model& model_;
   OutputStream log_;
+  const std::function<void(const CommittedMessage&)>* on_message_ = nullptr;
 };
 
 // A line on stderr about once a second.

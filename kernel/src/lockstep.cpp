@@ -134,7 +134,7 @@ void LockstepWorker::process_window(Time window_end) {
     ctx_.bind(*actors[e->dst_], e->key_);
     actors[e->dst_]->on_event(ctx_, *e);
     if (log) {
-      const MessageLogRecord rec{e->dst_, e->type_};
+      const MessageLogRecord rec{e->digest_, e->dst_, e->type_};
       emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});
     }
     sh_.fp.commit(*e);
@@ -217,7 +217,7 @@ RunStats run_lockstep(Setup& setup) {
                    std::string(setup.model.name()) + "' declares " + std::to_string(la) +
                    " (use --mode optimistic or sequential)");
   const auto t0 = std::chrono::steady_clock::now();
-  CommitSink sink(setup.model, setup.options.message_log_path);
+  CommitSink sink(setup.model, setup.options);
   LockstepShared sh(setup, sink);
   for (unsigned w = 0; w < setup.threads; ++w) {
     sh.workers.push_back(std::make_unique<LockstepWorker>(sh, w));

@@ -111,11 +111,13 @@ Setup prepare(Model& model, const RunOptions& options) {
     s.actors[i]->lp_ = s.lp_of[i];
     s.actors[i]->saved_epoch_ = ~std::uint64_t{0};
   }
-  s.message_log = !options.message_log_path.empty();
+  s.message_log = !options.message_log_path.empty() || bool(options.on_committed_message);
   return s;
 }
 
-CommitSink::CommitSink(Model& model, const std::string& path) : model_(model) {
+CommitSink::CommitSink(Model& model, const RunOptions& options) : model_(model) {
+  if (options.on_committed_message) on_message_ = &options.on_committed_message;
+  const std::string& path = options.message_log_path;
   if (path.empty()) return;
   log_.open(path, model.output_status());
   log_.record(std::string_view("time,sender,receiver,type\n"));
@@ -126,8 +128,9 @@ void CommitSink::deliver(const OutputRecord& r) {
     model_.on_commit(r);
     return;
   }
-  if (!log_.is_open()) return;
   const auto& m = r.as<MessageLogRecord>();
+  if (on_message_ != nullptr) (*on_message_)({r.key, m.dst, m.type, m.digest});
+  if (!log_.is_open()) return;
   log_.printf("%.17g,%u,%u,%s\n", r.key.time, r.key.src, m.dst,
               model_.message_name(m.type).c_str());
 }

@@ -51,7 +51,7 @@ class SequentialEngine final : public Engine {
       ctx.bind(a, e->key_);
       a.on_event(ctx, *e);
       if (setup_.message_log) {
-        const MessageLogRecord rec{e->dst_, e->type_};
+        const MessageLogRecord rec{e->digest_, e->dst_, e->type_};
         sink_.deliver({e->key_,
                        e->dst_,
                        kMessageLogChannel,
@@ -95,7 +95,7 @@ class SequentialEngine final : public Engine {
 }  // namespace
 
 RunStats run_sequential(Setup& setup) {
-  CommitSink sink(setup.model, setup.options.message_log_path);
+  CommitSink sink(setup.model, setup.options);
   SequentialEngine engine(setup, sink);
   return engine.run();
 }

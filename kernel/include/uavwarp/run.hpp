@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -18,6 +19,15 @@ enum class Partitioning { block, round_robin, model };
 
 std::string_view to_string(Mode m);
 std::string_view to_string(Partitioning p);
+
+// A committed event as the message log sees it: its key (time, sender, the sender's sequence
+// number), receiver, type and the digest of its payload.
+struct CommittedMessage {
+  EventKey key;
+  ActorId dst = 0;
+  MsgType type = 0;
+  std::uint64_t digest = 0;
+};
 
 struct RunOptions {
   Mode mode = Mode::sequential;
@@ -55,6 +65,9 @@ struct RunOptions {
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none
   std::string message_log_path;  // committed message log; empty = none
+  // Every committed message, in commit order (the key order), on the one thread that delivers
+  // committed output: what check_determinism (check.hpp) compares between two runs. Empty = none.
+  std::function<void(const CommittedMessage&)> on_committed_message;
 };
 
 struct LpStats {

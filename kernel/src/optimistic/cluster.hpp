@@ -19,7 +19,7 @@ namespace uavwarp::detail::optimistic {
 // Shared state, workers and their LPs for one run; the initial events are sent on construction.
 class Cluster {
  public:
-  explicit Cluster(Setup& setup) : sink(setup.model, setup.options.message_log_path), sh(setup) {
+  explicit Cluster(Setup& setup) : sink(setup.model, setup.options), sh(setup) {
     sh.t0 = std::chrono::steady_clock::now();
     for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));
     sh.worker_of_lp = std::vector<std::atomic<unsigned>>(setup.lps);

@@ -39,7 +39,7 @@ inline void Worker::process(Event* e) {
   ctx_.bind(a, e->key_);
   a.on_event(ctx_, *e);
   if (message_log_) {
-    const MessageLogRecord rec{e->dst_, e->type_};
+    const MessageLogRecord rec{e->digest_, e->dst_, e->type_};
     emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});
   }
   cur_safe_ = cur_eager_ = false;
