@@ -89,6 +89,7 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   o.progress = false;
   o.profile_path.clear();
   o.message_log_path.clear();
+  o.on_committed_message = nullptr;  // the twin's messages are not the reported run's
   UavModel model(twin, o);
   run(model, o);
   return model.metrics().nt_mean;
