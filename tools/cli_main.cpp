@@ -150,7 +150,7 @@ std::optional<Args> parse_args(int argc, char** argv) {
                  "for model authors: run sequentially, then optimistically with rollbacks "
                  "provoked, and report the first committed message that differs (exit 3); "
                  "writes no files");
-  if (const auto code = uwcli::parse(app, argc, argv)) return std::nullopt;
+  if (uwcli::parse(app, argc, argv)) return std::nullopt;
   for (const PathFlag& f : kPathFlags) {
     if (app.count(f.flag) == 0) continue;
     uwcli::require_path(a.*f.member, f.flag, app);

@@ -58,13 +58,8 @@ std::string render(const TomlValue& v) {
       return v.as_boolean() ? "true" : "false";
     case toml::value_t::integer:
       return std::to_string(v.as_integer());
-    case toml::value_t::floating: {
-      char b[40];
-      std::snprintf(b, sizeof b, "%.17g", v.as_floating());
-      std::string s = b;
-      if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-      return s;
-    }
+    case toml::value_t::floating:
+      return uavwarp::float_literal(v.as_floating());
     case toml::value_t::string:
       return uavwarp::string_literal(v.as_string().str);
     case toml::value_t::array: {

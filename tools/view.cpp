@@ -349,9 +349,8 @@ std::optional<Options> parse(int argc, char** argv) {
                        uwcli::see_help(app));
     o.port = static_cast<int>(p);
   }
-  for (const char* flag : {"--profile", "--assets"})
-    if (app.count(flag) != 0)
-      uwcli::require_path(flag == std::string_view("--profile") ? profile : assets, flag, app);
+  if (app.count("--profile") != 0) uwcli::require_path(profile, "--profile", app);
+  if (app.count("--assets") != 0) uwcli::require_path(assets, "--assets", app);
   o.dir = dir;
   o.profile = profile;
   o.assets = assets;

@@ -11,13 +11,6 @@ namespace uavwarp::detail {
 
 namespace {
 
-// TOML needs a float to look like one, or it re-reads as an integer.
-std::string toml_double(double v) {
-  std::string s = format_double(v);
-  if (s.find_first_of(".eina") == std::string::npos) s += ".0";
-  return s;
-}
-
 template <class T>
 std::string format_number(T v) {
   if constexpr (std::is_floating_point_v<T>)
@@ -56,7 +49,7 @@ std::string render(const toml::value& v) {
     case toml::value_t::integer:
       return std::to_string(v.as_integer());
     case toml::value_t::floating:
-      return toml_double(v.as_floating());
+      return float_literal(v.as_floating());
     case toml::value_t::string:
       return string_literal(v.as_string().str);
     case toml::value_t::array: {

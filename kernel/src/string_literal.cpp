@@ -1,5 +1,8 @@
 #include "uavwarp/string_literal.hpp"
 
+#include <charconv>
+#include <cmath>
+
 #include <cstdio>
 
 namespace uavwarp {
@@ -34,6 +37,15 @@ std::string string_literal(std::string_view s) {
     }
   }
   return o + "\"";
+}
+
+std::string float_literal(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[64];
+  std::string s(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s;
 }
 
 }  // namespace uavwarp

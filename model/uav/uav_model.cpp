@@ -14,6 +14,7 @@
 #include "uav/actors/target.hpp"
 #include "uav/actors/uav.hpp"
 #include "uav/scenario/partition.hpp"
+#include "uavwarp/string_literal.hpp"
 
 namespace uavwarp::uav {
 namespace {
@@ -126,11 +127,7 @@ void UavModel::prepare(const RunOptions& options, Auxiliary how) {
 
 std::vector<std::string> UavModel::auxiliary_results() const {
   if (!(metrics_.mnt > 0)) return {};
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", metrics_.mnt);
-  std::string v = b;
-  if (v.find_first_of(".eEn") == std::string::npos) v += ".0";  // a TOML float, not an integer
-  return {"metrics.mnt=" + v};
+  return {"metrics.mnt=" + float_literal(metrics_.mnt)};
 }
 
 UavModel::~UavModel() {

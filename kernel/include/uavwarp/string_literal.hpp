@@ -12,4 +12,8 @@ namespace uavwarp {
 // s between double quotes, escaped.
 std::string string_literal(std::string_view s);
 
+// v as a TOML float: the shortest text that reads back as v, with ".0" when it would otherwise
+// read as an integer ("1.0", "0.1", "1e+300", "inf", "nan").
+std::string float_literal(double v);
+
 }  // namespace uavwarp
