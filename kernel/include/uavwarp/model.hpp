@@ -1,6 +1,8 @@
 // The interface a model implements so that any executor can run it.
 #pragma once
 
+#include <cstddef>
+#include <functional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -84,6 +86,24 @@ class Model {
   // After the last commit: the model may close its outputs and contribute a digest of its
   // final state to the fingerprint (0 = none).
   virtual std::uint64_t finish() { return 0; }
+
+  // ---- A run spread over processes (MPI ranks; kernel/README.md, "Ranks") ----
+  // How many actors the model has, known before any is built: the kernel partitions them across
+  // the processes first. 0 (the default): the model builds all of them anyway, and the kernel
+  // counts actors().
+  virtual std::size_t actor_count() const { return 0; }
+  // Called at most once, before actors(), when the run is spread over processes: this process
+  // runs only the actors for which `local(id)` is true. A model that overrides it builds only
+  // those, and actors() then holds nullptr in the others' places (a model that does not builds
+  // every actor, and the kernel runs only its own). partition() must not need the actors.
+  virtual void build_only(const std::function<bool(ActorId)>& local) { (void)local; }
+  // After the run, on every process: what finish() needs of this process's actors, as bytes
+  // (PHOLD: their final states; the UAV model: their message counters). The process that
+  // finishes the run (rank 0) is handed every process's share, its own included, in rank order,
+  // before finish(), which then reads the shares instead of the actors. A model whose finish()
+  // reads no actor state needs neither.
+  virtual std::vector<std::byte> final_share() const { return {}; }
+  virtual void absorb_share(std::span<const std::byte> share) { (void)share; }
 
   // Where every output of this run reports its first failure (the model's files and the
   // kernel's own: message log, profile). The kernel stops the run on it.
