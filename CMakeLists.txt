@@ -34,6 +34,13 @@ find_package(Boost 1.74 REQUIRED COMPONENTS fiber context)
 find_package(cereal REQUIRED)
 find_package(toml11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# Runs across processes (mpirun): on by default when CMake finds MPI; the one-process build
+# works without it.
+find_package(MPI COMPONENTS CXX QUIET)
+option(UAVWARP_MPI "Build runs across processes with MPI (mpirun)" ${MPI_CXX_FOUND})
+if(UAVWARP_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+endif()
 
 include(GNUInstallDirs)
 add_subdirectory(kernel)

@@ -16,6 +16,14 @@ set_target_properties(uavwarp_kernel PROPERTIES EXPORT_NAME kernel OUTPUT_NAME u
 # Its headers are C++20: an outside project gets the standard with the target.
 target_compile_features(uavwarp_kernel PUBLIC cxx_std_20)
 
+if(UAVWARP_MPI)
+  target_sources(uavwarp_kernel PRIVATE src/comm/mpi_interconnect.cpp)
+  target_link_libraries(uavwarp_kernel PUBLIC MPI::MPI_CXX)
+  set(UAVWARP_HAVE_MPI 1)
+else()
+  set(UAVWARP_HAVE_MPI 0)
+endif()
+
 # The version, from project() in the top CMakeLists.txt only: uavwarp/version.hpp is generated.
 configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/uavwarp/version.hpp @ONLY)
 

@@ -29,6 +29,8 @@
 #include "uavwarp/cli.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/digest.hpp"
+#include "uavwarp/interconnect.hpp"
+#include "uavwarp/mpi.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
 #include "uavwarp/version.hpp"
@@ -68,6 +70,12 @@ constexpr const char* kExitStatus =
     "exit status: 0 ok, 1 output error, 2 bad usage or configuration, 3 run error";
 
 using uwcli::UsageError;
+
+// Under mpirun: this process's link to the others (null in a run of one process), and whether a
+// failure is known to every process (each then exits by itself; any other failure ends the
+// whole job, since the others would wait for this one forever).
+uavwarp::Interconnect* g_ranks = nullptr;
+bool g_failed_everywhere = false;
 // The output directory or a file in it could not be set up after the configuration was accepted:
 // exit 1.
 struct OutputSetupError : std::runtime_error {
@@ -232,17 +240,53 @@ int check_determinism(const Args& a, std::span<const uavwarp::ModelFactory> mode
   return report.passed() ? 0 : 3;
 }
 
+// Across processes every one must run the same thing: the effective configuration (every key,
+// the flags included, as `validate` lists it) and the options it gave, compared at start-up.
+void check_same_everywhere(uavwarp::Interconnect& ranks, const Checked& c) {
+  const auto& o = c.options;
+  uavwarp::Digest d;
+  const std::string listing = c.config.listing();
+  d.add_bytes(std::as_bytes(std::span(listing)))
+      .add(static_cast<std::uint64_t>(o.mode))
+      .add(std::uint64_t{o.threads})
+      .add(std::uint64_t{o.lps})
+      .add(o.seed)
+      .add(o.end_time);
+  if (ranks.agree(d.value())) return;
+  g_failed_everywhere = true;
+  throw ConfigError("the " + std::to_string(ranks.size()) +
+                    " processes of this run do not agree on the configuration (this one's digest "
+                    "is " +
+                    uavwarp::to_hex(d.value()) +
+                    "): every process must read the same file with the same options");
+}
+
 int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
-  if (a.check_determinism) return check_determinism(a, models);
+  if (a.check_determinism) {
+    if (g_ranks != nullptr)
+      throw UsageError("--check-determinism runs in one process: start it without mpirun");
+    return check_determinism(a, models);
+  }
   Checked c = check(a, models);
   c.options.progress = !a.quiet;
   c.options.profile_path = a.profile;
   c.options.message_log_path = a.message_log;
+  // Across processes rank 0 delivers every committed record and writes every file; the others
+  // run their share and create nothing.
+  const bool root = g_ranks == nullptr || g_ranks->rank() == 0;
+  if (g_ranks != nullptr) {
+    check_same_everywhere(*g_ranks, c);
+    c.options.interconnect = g_ranks;
+  }
 
   // Auxiliary runs (the UAV model's target-free twin) before any output exists, so that their
   // failure leaves nothing behind; or, with a core free, beside the run (a failure then ends the
   // run as a model error does).
-  c.model->prepare(c.options, uavwarp::Model::Auxiliary::beside);
+  if (root) c.model->prepare(c.options, uavwarp::Model::Auxiliary::beside);
+  if (!root) {
+    uavwarp::run(*c.model, c.options);
+    return 0;
+  }
 
   std::vector<std::unique_ptr<PendingResultFile>> stats_files;
   try {
@@ -329,43 +373,73 @@ int dispatch(int argc, char** argv, std::span<const uavwarp::ModelFactory> model
 
 int fail(int code, const char* message) {
   std::fflush(stdout);
-  std::fprintf(stderr, "uavwarp: error: %s\n", message);
+  if (g_ranks != nullptr)
+    std::fprintf(stderr, "uavwarp: error: [rank %u of %u] %s\n", g_ranks->rank(), g_ranks->size(),
+                 message);
+  else
+    std::fprintf(stderr, "uavwarp: error: %s\n", message);
+  std::fflush(stderr);
   return code;
 }
 
-// The size and rank an MPI launcher gave this process (Open MPI's and MPICH's variables), or
-// size 1. This build runs in one process: N copies started by mpirun would each run the whole
-// simulation and write the same files over each other, so they are refused before anything is
-// read or created.
-struct Launch {
-  long size = 1, rank = 0;
-};
-Launch mpi_launch() {
-  const auto number = [](const char* name) -> long {
-    const char* v = std::getenv(name);
-    if (v == nullptr || *v == '\0') return -1;
-    char* end = nullptr;
-    const long n = std::strtol(v, &end, 10);
-    return *end == '\0' ? n : -1;
-  };
-  for (const auto& [size, rank] : {std::pair{"OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_RANK"},
-                                   std::pair{"PMI_SIZE", "PMI_RANK"}})
-    if (const long n = number(size); n > 0) return {n, std::max(0L, number(rank))};
-  return {};
+}  // namespace
+
+namespace {
+
+int one_process(int argc, char** argv, std::span<const uavwarp::ModelFactory> models,
+                std::span<const uavwarp::Subcommand> extra);
+
+// `mpirun -np R uavwarp run ...`: MPI for the whole run, and a failure on one process ends
+// every one with its exit status (MPI_Abort), unless every process knows of it already.
+int across_processes(const uavwarp::mpi::Launch& l, int argc, char** argv,
+                     std::span<const uavwarp::ModelFactory> models,
+                     std::span<const uavwarp::Subcommand> extra) {
+#if UAVWARP_HAVE_MPI
+  if (argc < 2 || std::string_view(argv[1]) != "run") {
+    if (l.rank == 0)
+      fail(2,
+           "under an MPI launcher only 'uavwarp run CONFIG ...' is available (the other "
+           "subcommands run in one process: start them without mpirun)");
+    return 2;
+  }
+  std::optional<uavwarp::mpi::Session> session;
+  try {
+    session.emplace(argc, argv);
+  } catch (const std::exception& e) {
+    return fail(3, e.what());
+  }
+  g_ranks = &session->interconnect();
+  const int status = one_process(argc, argv, models, extra);
+  if (status != 0 && !g_failed_everywhere) g_ranks->abort(status);
+  g_ranks = nullptr;
+  return status;
+#else
+  (void)argv;
+  (void)models;
+  (void)extra;
+  if (argc < 0) return 2;
+  const std::string msg = "started as rank " + std::to_string(l.rank) + " of " +
+                          std::to_string(l.size) +
+                          " by an MPI launcher, but this build has no MPI (configure with "
+                          "-DUAVWARP_MPI=ON, libopenmpi-dev installed); start it without mpirun, "
+                          "or with -np 1";
+  return fail(3, msg.c_str());
+#endif
 }
 
 }  // namespace
 
 int uavwarp::cli_main(int argc, char** argv, std::span<const ModelFactory> models,
                       std::span<const Subcommand> extra) {
-  if (const Launch l = mpi_launch(); l.size > 1) {
-    const std::string msg = "started as rank " + std::to_string(l.rank) + " of " +
-                            std::to_string(l.size) +
-                            " by an MPI launcher, but this build runs in one process (running "
-                            "across processes is not available yet); start it without mpirun, or "
-                            "with -np 1";
-    return fail(3, msg.c_str());
-  }
+  if (const uavwarp::mpi::Launch l = uavwarp::mpi::launched(); l.size > 1)
+    return across_processes(l, argc, argv, models, extra);
+  return one_process(argc, argv, models, extra);
+}
+
+namespace {
+
+int one_process(int argc, char** argv, std::span<const uavwarp::ModelFactory> models,
+                std::span<const uavwarp::Subcommand> extra) {
   // Past a file-size limit a write then fails with EFBIG, which is reported and leaves the files
   // consistent, instead of the signal killing the process mid-record.
   ::signal(SIGXFSZ, SIG_IGN);
@@ -396,3 +470,5 @@ int uavwarp::cli_main(int argc, char** argv, std::span<const ModelFactory> model
     return fail(1, "unexpected failure");
   }
 }
+
+}  // namespace

@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 # Why each package is here: README.md, "Dependencies".
 PACKAGES=(cmake ninja-build g++ pkg-config libeigen3-dev libboost-fiber-dev libboost-context-dev
   libcereal-dev libbenchmark-dev libgtest-dev libgmock-dev libtoml11-dev libcpp-httplib-dev libcli11-dev
-  nlohmann-json3-dev python3-matplotlib chromium fonts-liberation)
+  nlohmann-json3-dev libopenmpi-dev openmpi-bin iproute2 python3-matplotlib chromium fonts-liberation)
 
 deps() {
   local missing=()

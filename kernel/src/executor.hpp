@@ -35,6 +35,16 @@ struct Setup {
   unsigned lps = 1;
   std::vector<LpId> lp_of;  // actor -> LP
   bool message_log = false;
+  // Across processes: this one's rank of `ranks`, each running `threads` workers. LP l belongs to
+  // the global worker l * ranks * threads / lps (contiguous blocks, process by process).
+  Interconnect* ic = nullptr;
+  unsigned rank = 0;
+  unsigned ranks = 1;
+  unsigned global_worker_of_lp(LpId l) const {
+    return static_cast<unsigned>(std::uint64_t{l} * ranks * threads / lps);
+  }
+  unsigned rank_of_lp(LpId l) const { return global_worker_of_lp(l) / threads; }
+  bool local(ActorId a) const { return rank_of_lp(lp_of[a]) == rank; }
 };
 
 Setup prepare(Model& model, const RunOptions& options);
@@ -58,6 +68,13 @@ class Fingerprint {
     h = mix64(h ^ e.digest_);
     p.digest = h;
     ++p.count;
+  }
+  // Across processes: each actor's entry as raw words (digest, count), and one taken back.
+  std::span<const std::uint64_t> words() const noexcept {
+    return {reinterpret_cast<const std::uint64_t*>(per_actor_.data()), per_actor_.size() * 2};
+  }
+  void set(std::size_t actor, std::uint64_t digest, std::uint64_t count) noexcept {
+    per_actor_[actor] = {digest, count};
   }
   std::uint64_t combine(std::uint64_t model_digest) const noexcept {
     Digest d;

@@ -5,11 +5,168 @@
 // what they sent, the states it saved and the output they emitted, until GVT commits them.
 // Its parts are in the folders beside this file (kernel/src/README.md); the design is in
 // kernel/README.md.
+#include <cstring>
+
 #include "optimistic/cluster.hpp"
 
 namespace uavwarp::detail {
 
 using namespace optimistic;
+
+namespace {
+
+// What each process sends rank 0 at the end of a run spread over processes: its share of the
+// statistics, its LPs' and actors' figures (zero for the others'), the model's final share.
+class Results {
+ public:
+  template <class T>
+  void put(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    const auto* p = reinterpret_cast<const std::byte*>(&v);
+    bytes_.insert(bytes_.end(), p, p + sizeof v);
+  }
+  void put_bytes(std::span<const std::byte> b) {
+    put(static_cast<std::uint64_t>(b.size()));
+    bytes_.insert(bytes_.end(), b.begin(), b.end());
+  }
+  std::span<const std::byte> bytes() const { return bytes_; }
+
+ private:
+  std::vector<std::byte> bytes_;
+};
+
+class ResultsReader {
+ public:
+  explicit ResultsReader(std::span<const std::byte> b) : b_(b) {}
+  template <class T>
+  T get() {
+    T v;
+    if (at_ + sizeof v > b_.size()) throw InternalError("internal error: short end-of-run results");
+    std::memcpy(&v, b_.data() + at_, sizeof v);
+    at_ += sizeof v;
+    return v;
+  }
+  std::span<const std::byte> get_bytes() {
+    const auto n = get<std::uint64_t>();
+    if (at_ + n > b_.size()) throw InternalError("internal error: short end-of-run results");
+    const auto s = b_.subspan(at_, n);
+    at_ += n;
+    return s;
+  }
+
+ private:
+  std::span<const std::byte> b_;
+  std::size_t at_ = 0;
+};
+
+// The other counters every process adds to the run's totals.
+struct Totals {
+  std::uint64_t primary_rollbacks, secondary_rollbacks, gvt_violations, events_coasted, events_safe,
+      safe_horizon_violations, throttle_rounds;
+};
+
+// Every process hands rank 0 its results; rank 0 combines them (the fingerprint in actor-id
+// order, from the process that ran each actor), finishes the model with every process's share
+// and returns the run's statistics. The other processes return their own.
+RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
+                                 std::chrono::steady_clock::time_point t0) {
+  Interconnect& ic = *setup.ic;
+  ic.finish();
+  RankStats mine = cluster.remote;
+  mine.events_committed = s.events_committed;
+  mine.events_processed = s.events_processed;
+  mine.events_rolled_back = s.events_rolled_back;
+  mine.rollbacks = s.rollbacks;
+  mine.anti_messages = s.anti_messages;
+  for (double i : s.idle_seconds) mine.idle_seconds += i;
+  mine.wall_seconds = seconds_since(t0);
+  mine.peak_rss_mb = peak_rss_mb();
+  Results out;
+  out.put(mine);
+  out.put(Totals{s.primary_rollbacks, s.secondary_rollbacks, s.gvt_violations, s.events_coasted,
+                 s.events_safe, s.safe_horizon_violations, s.throttle_rounds});
+  for (const LpStats& l : s.per_lp) out.put(l);
+  const auto words = cluster.sh.fp.words();
+  out.put_bytes(std::as_bytes(words));
+  out.put(static_cast<std::uint64_t>(s.rollback_causes.size()));
+  for (const RollbackCause& c : s.rollback_causes) {
+    out.put_bytes(std::as_bytes(std::span(c.type)));
+    out.put(c.primary);
+    out.put(c.secondary);
+  }
+  out.put_bytes(setup.model.final_share());
+  const std::vector<std::vector<std::byte>> all = ic.gather(out.bytes());
+  if (setup.rank != 0) {
+    finish_stats(s, setup, t0);
+    return s;
+  }
+
+  RunStats t = s;
+  t.per_rank.clear();
+  t.events_committed = t.events_processed = t.events_rolled_back = t.rollbacks = t.anti_messages =
+      t.primary_rollbacks = t.secondary_rollbacks = t.gvt_violations = t.events_coasted =
+          t.events_safe = t.safe_horizon_violations = t.throttle_rounds = 0;
+  for (LpStats& l : t.per_lp) l = {};
+  t.rollback_causes.clear();
+  std::vector<std::span<const std::byte>> fps, shares;
+  for (const auto& blob : all) {
+    ResultsReader in(blob);
+    const auto r = in.get<RankStats>();
+    t.per_rank.push_back(r);
+    t.events_committed += r.events_committed;
+    t.events_processed += r.events_processed;
+    t.events_rolled_back += r.events_rolled_back;
+    t.rollbacks += r.rollbacks;
+    t.anti_messages += r.anti_messages;
+    const auto x = in.get<Totals>();
+    t.primary_rollbacks += x.primary_rollbacks;
+    t.secondary_rollbacks += x.secondary_rollbacks;
+    t.gvt_violations += x.gvt_violations;
+    t.events_coasted += x.events_coasted;
+    t.events_safe += x.events_safe;
+    t.safe_horizon_violations += x.safe_horizon_violations;
+    t.throttle_rounds += x.throttle_rounds;
+    for (LpStats& l : t.per_lp) {
+      const auto d = in.get<LpStats>();
+      l.committed += d.committed;
+      l.processed += d.processed;
+      l.rolled_back += d.rolled_back;
+      l.rollbacks += d.rollbacks;
+    }
+    fps.push_back(in.get_bytes());
+    const auto causes = in.get<std::uint64_t>();
+    for (std::uint64_t i = 0; i < causes; ++i) {
+      const auto name = in.get_bytes();
+      RollbackCause c{std::string(reinterpret_cast<const char*>(name.data()), name.size()),
+                      in.get<std::uint64_t>(), 0};
+      c.secondary = in.get<std::uint64_t>();
+      auto it = std::find_if(t.rollback_causes.begin(), t.rollback_causes.end(),
+                             [&](const RollbackCause& k) { return k.type == c.type; });
+      if (it == t.rollback_causes.end()) {
+        t.rollback_causes.push_back(std::move(c));
+      } else {
+        it->primary += c.primary;
+        it->secondary += c.secondary;
+      }
+    }
+    shares.push_back(in.get_bytes());
+  }
+  Fingerprint fp(setup.lp_of.size());
+  for (std::size_t a = 0; a < setup.lp_of.size(); ++a) {
+    const auto& words_of = fps[setup.rank_of_lp(setup.lp_of[a])];
+    std::uint64_t w[2];
+    std::memcpy(w, words_of.data() + a * sizeof w, sizeof w);
+    fp.set(a, w[0], w[1]);
+  }
+  for (const auto& share : shares) setup.model.absorb_share(share);
+  t.fingerprint = fp.combine(cluster.sink.finish_model());
+  finish_stats(t, setup, t0);
+  t.peak_rss_mb = 0;
+  for (const RankStats& r : t.per_rank) t.peak_rss_mb = std::max(t.peak_rss_mb, r.peak_rss_mb);
+  return t;
+}
+
+}  // namespace
 
 RunStats run_optimistic(Setup& setup) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -23,6 +180,7 @@ RunStats run_optimistic(Setup& setup) {
   cluster.sink.throw_if_failed();  // the commit thread stopped the run on it
   if (cluster.sh.failure) throw RunError(*cluster.sh.failure);
   RunStats s = cluster.stats();
+  if (setup.ranks > 1) return finish_across_processes(cluster, setup, std::move(s), t0);
   s.fingerprint = cluster.sh.fp.combine(cluster.sink.finish_model());
   finish_stats(s, setup, t0);
   return s;

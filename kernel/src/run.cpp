@@ -70,28 +70,42 @@ void Context::bad_send(ActorId dst, Time delay, MsgType type) {
 namespace detail {
 
 Setup prepare(Model& model, const RunOptions& options) {
-  Setup s{model, options, model.actors(), 1, 1, {}, false};
-  if (s.options.window < 0) s.options.window = std::max(0.0, model.optimism_window());
-  const auto n = s.actors.size();
-  if (n == 0) throw RunError("model '" + std::string(model.name()) + "' has no actors");
-  for (std::size_t i = 0; i < n; ++i) {
-    ActorBase* a = s.actors[i];
-    a->id_ = static_cast<ActorId>(i);
-    a->send_seq_ = 0;
-    a->rng_ = Rng(options.seed, i);
+  Interconnect* ic = options.interconnect;
+  const unsigned ranks = ic != nullptr ? ic->size() : 1;
+  if (ranks > 1 && options.mode != Mode::optimistic)
+    throw RunError("a run across " + std::to_string(ranks) + " processes needs optimistic mode ('" +
+                   std::string(to_string(options.mode)) +
+                   "' runs in one process: start it without mpirun, or with -np 1)");
+  // Across processes the actors are partitioned before they are built, so that each process
+  // builds only its own (Model::build_only); a model that cannot count them first builds all.
+  std::size_t n = ranks > 1 ? model.actor_count() : 0;
+  Setup s{model, options, {}, 1, 1, {}, false};
+  if (n == 0) {
+    s.actors = model.actors();
+    n = s.actors.size();
   }
+  if (s.options.window < 0) s.options.window = std::max(0.0, model.optimism_window());
+  if (n == 0) throw RunError("model '" + std::string(model.name()) + "' has no actors");
   unsigned threads =
       options.threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : options.threads;
   if (options.mode == Mode::sequential) threads = 1;
   unsigned lps = options.lps;
   if (lps == 0) {
     // Enough LPs per worker that a straggler rolls back a small share of the worker's work.
-    lps = options.mode == Mode::sequential ? 1u : threads * 32u;
+    lps = options.mode == Mode::sequential ? 1u : threads * ranks * 32u;
   }
   lps = static_cast<unsigned>(std::min<std::uint64_t>(lps, n));
-  threads = std::min(threads, lps);
+  if (lps < ranks)
+    throw RunError("a run across " + std::to_string(ranks) +
+                   " processes needs at least one LP per "
+                   "process (" +
+                   std::to_string(lps) + " LPs)");
+  threads = std::min(threads, lps / ranks);
   s.threads = threads;
   s.lps = lps;
+  s.ic = ranks > 1 ? ic : nullptr;
+  s.rank = ranks > 1 ? ic->rank() : 0;
+  s.ranks = ranks;
   switch (options.partition) {
     case Partitioning::block:
       s.lp_of = partition_block(n, lps);
@@ -107,9 +121,26 @@ Setup prepare(Model& model, const RunOptions& options) {
   if (s.lp_of.size() != n ||
       std::any_of(s.lp_of.begin(), s.lp_of.end(), [&](LpId l) { return l >= lps; }))
     throw RunError("model '" + std::string(model.name()) + "' returned an invalid partition");
+  if (s.actors.empty()) {
+    model.build_only([&s](ActorId a) { return s.local(a); });
+    s.actors = model.actors();
+    if (s.actors.size() != n)
+      throw RunError("model '" + std::string(model.name()) + "' counted " + std::to_string(n) +
+                     " actors but built " + std::to_string(s.actors.size()));
+  }
   for (std::size_t i = 0; i < n; ++i) {
-    s.actors[i]->lp_ = s.lp_of[i];
-    s.actors[i]->saved_epoch_ = ~std::uint64_t{0};
+    ActorBase* a = s.actors[i];
+    if (a == nullptr) {
+      if (s.local(static_cast<ActorId>(i)))
+        throw RunError("model '" + std::string(model.name()) + "' did not build its actor " +
+                       std::to_string(i));
+      continue;
+    }
+    a->id_ = static_cast<ActorId>(i);
+    a->send_seq_ = 0;
+    a->rng_ = Rng(options.seed, i);
+    a->lp_ = s.lp_of[i];
+    a->saved_epoch_ = ~std::uint64_t{0};
   }
   s.message_log = !options.message_log_path.empty() || bool(options.on_committed_message);
   return s;
@@ -118,7 +149,9 @@ Setup prepare(Model& model, const RunOptions& options) {
 CommitSink::CommitSink(Model& model, const RunOptions& options) : model_(model) {
   if (options.on_committed_message) on_message_ = &options.on_committed_message;
   const std::string& path = options.message_log_path;
-  if (path.empty()) return;
+  // Across processes only rank 0 delivers; the others ship their records to it.
+  if (path.empty() || (options.interconnect != nullptr && options.interconnect->rank() != 0))
+    return;
   log_.open(path, model.output_status());
   log_.record(std::string_view("time,sender,receiver,type\n"));
 }
@@ -261,6 +294,27 @@ std::string stats_json(const RunStats& s) {
   j["twin_wall_seconds"] = s.twin_wall_seconds;
   j["fingerprint"] = to_hex(s.fingerprint);
   j["idle_seconds"] = s.idle_seconds;
+  j["ranks"] = s.ranks;
+  if (!s.per_rank.empty()) {
+    auto& ranks = j["per_rank"] = nlohmann::ordered_json::array();
+    for (std::size_t i = 0; i < s.per_rank.size(); ++i) {
+      const RankStats& r = s.per_rank[i];
+      ranks.push_back({{"rank", i},
+                       {"events_committed", r.events_committed},
+                       {"events_processed", r.events_processed},
+                       {"events_rolled_back", r.events_rolled_back},
+                       {"rollbacks", r.rollbacks},
+                       {"anti_messages", r.anti_messages},
+                       {"messages_sent", r.messages_sent},
+                       {"anti_messages_sent", r.anti_messages_sent},
+                       {"messages_received", r.messages_received},
+                       {"bytes_sent", r.bytes_sent},
+                       {"bytes_received", r.bytes_received},
+                       {"idle_seconds", r.idle_seconds},
+                       {"wall_seconds", r.wall_seconds},
+                       {"peak_rss_mb", r.peak_rss_mb}});
+    }
+  }
   auto& per_lp = j["per_lp"] = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < s.per_lp.size(); ++i) {
     const auto& l = s.per_lp[i];

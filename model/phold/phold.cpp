@@ -7,6 +7,7 @@
 
 #include "uavwarp/context.hpp"
 #include "uavwarp/digest.hpp"
+#include "uavwarp/run.hpp"
 
 namespace uavwarp::phold {
 namespace {
@@ -99,15 +100,83 @@ Params read_params(Config& c) {
   return p;
 }
 
-PholdModel::PholdModel(const Params& p) : params_(p) {
-  owned_.reserve(p.actors);
-  ptrs_.reserve(p.actors);
-  for (std::uint32_t i = 0; i < p.actors; ++i) {
-    if (p.state_bytes > 0)
+PholdModel::PholdModel(const Params& p) : params_(p) {}
+
+void PholdModel::build(const std::function<bool(ActorId)>& local) {
+  built_ = true;
+  ptrs_.assign(params_.actors, nullptr);
+  for (std::uint32_t i = 0; i < params_.actors; ++i) {
+    if (local && !local(i)) continue;
+    if (params_.state_bytes > 0)
       owned_.push_back(std::make_unique<BigActor>(params_));
     else
       owned_.push_back(std::make_unique<SmallActor>(params_));
-    ptrs_.push_back(owned_.back().get());
+    ptrs_[i] = owned_.back().get();
+  }
+}
+
+std::span<ActorBase* const> PholdModel::actors() {
+  if (!built_) build({});
+  return ptrs_;
+}
+
+void PholdModel::build_only(const std::function<bool(ActorId)>& local) {
+  if (!built_) build(local);
+}
+
+// Each built actor's id and final state (what finish() digests).
+std::vector<std::byte> PholdModel::final_share() const {
+  std::vector<std::byte> out;
+  const auto put = [&](const void* p, std::size_t n) {
+    const auto* b = static_cast<const std::byte*>(p);
+    out.insert(out.end(), b, b + n);
+  };
+  for (const auto& a : owned_) {
+    const ActorId id = a->id();
+    std::uint64_t received = 0, pad = 0;
+    double acc = 0;
+    const std::uint8_t* pad_data = nullptr;
+    if (params_.state_bytes > 0) {
+      const auto& st = static_cast<const BigActor&>(*a).state;
+      received = st.received;
+      acc = st.acc;
+      pad = st.pad.size();
+      pad_data = st.pad.data();
+    } else {
+      const auto& st = static_cast<const SmallActor&>(*a).state;
+      received = st.received;
+      acc = st.acc;
+    }
+    put(&id, sizeof id);
+    put(&received, sizeof received);
+    put(&acc, sizeof acc);
+    put(&pad, sizeof pad);
+    if (pad) put(pad_data, pad);
+  }
+  return out;
+}
+
+void PholdModel::absorb_share(std::span<const std::byte> share) {
+  if (!absorbed_) finals_.assign(params_.actors, {});
+  absorbed_ = true;
+  std::size_t at = 0;
+  const auto get = [&](void* p, std::size_t n) {
+    if (at + n > share.size()) throw RunError("phold: a final share ends inside a record");
+    std::memcpy(p, share.data() + at, n);
+    at += n;
+  };
+  while (at < share.size()) {
+    ActorId id = 0;
+    std::uint64_t pad = 0;
+    Final f;
+    get(&id, sizeof id);
+    get(&f.received, sizeof f.received);
+    get(&f.acc, sizeof f.acc);
+    get(&pad, sizeof pad);
+    if (id >= params_.actors) throw RunError("phold: a final share names a missing actor");
+    f.pad.resize(pad);
+    if (pad) get(f.pad.data(), pad);
+    finals_[id] = std::move(f);
   }
 }
 
@@ -145,6 +214,13 @@ std::uint64_t PholdModel::total_received() const {
 std::uint64_t PholdModel::finish() {
   trace_.close();
   Digest d;
+  if (absorbed_) {  // across processes: every actor's state from the shares, in id order
+    for (const Final& f : finals_) {
+      d.add(f.received).add(f.acc);
+      if (params_.state_bytes > 0) d.add_bytes(std::as_bytes(std::span(f.pad)));
+    }
+    return d.value();
+  }
   for (const auto& a : owned_) {
     if (params_.state_bytes > 0) {
       const auto& s = static_cast<const BigActor&>(*a).state;

@@ -50,7 +50,11 @@ class PholdModel final : public Model {
   ~PholdModel() override;
 
   std::string_view name() const override { return "phold"; }
-  std::span<ActorBase* const> actors() override { return ptrs_; }
+  std::span<ActorBase* const> actors() override;
+  std::size_t actor_count() const override { return params_.actors; }
+  void build_only(const std::function<bool(ActorId)>& local) override;
+  std::vector<std::byte> final_share() const override;
+  void absorb_share(std::span<const std::byte> share) override;
   Time lookahead() const override { return params_.lookahead; }
   std::string message_name(MsgType t) const override;
   void open_outputs(const std::string& out_dir) override;
@@ -62,9 +66,20 @@ class PholdModel final : public Model {
   std::uint64_t total_received() const;
 
  private:
+  void build(const std::function<bool(ActorId)>& local);
+
   Params params_;
-  std::vector<std::unique_ptr<ActorBase>> owned_;
-  std::vector<ActorBase*> ptrs_;
+  std::vector<std::unique_ptr<ActorBase>> owned_;  // the actors built here
+  std::vector<ActorBase*> ptrs_;                   // by id; null where another process runs it
+  bool built_ = false;
+  // Across processes, at rank 0: every actor's final state from the shares, by id.
+  struct Final {
+    std::uint64_t received = 0;
+    double acc = 0;
+    std::vector<std::uint8_t> pad;
+  };
+  std::vector<Final> finals_;
+  bool absorbed_ = false;
   OutputStream trace_;
 };
 

@@ -66,7 +66,9 @@ struct Event {
   // ---- kernel fields ----
   // 48 bytes, so that an event with up to 16 bytes of payload (PHOLD's, an anti-message) fills
   // one 64-byte block: one cache line to move between cores, half the memory of a 128-byte one.
-  enum Flags : std::uint8_t { kAnti = 1, kCancelled = 2 };
+  // kTwinned: a positive from another process that its receiver's table of ids still holds
+  // (comm/remote_twins.hpp).
+  enum Flags : std::uint8_t { kAnti = 1, kCancelled = 2, kTwinned = 4 };
 
   EventKey key_;
   std::uint64_t digest_ = 0;  // digest of the payload, taken at send (fingerprint input)

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "uavwarp/event.hpp"
+#include "uavwarp/interconnect.hpp"
 #include "uavwarp/model.hpp"
 #include "uavwarp/tuning.hpp"
 
@@ -65,6 +66,10 @@ struct RunOptions {
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none
   std::string message_log_path;  // committed message log; empty = none
+  // A run spread over processes (uavwarp/mpi.hpp gives one over MPI): each runs its share of the
+  // LPs with `threads` workers; rank 0 delivers all committed output and returns the run's
+  // fingerprint and statistics. Optimistic mode only. Null: this process runs everything.
+  Interconnect* interconnect = nullptr;
   // Every committed message, in commit order (the key order), on the one thread that delivers
   // committed output: what check_determinism (check.hpp) compares between two runs. Empty = none.
   std::function<void(const CommittedMessage&)> on_committed_message;
@@ -83,6 +88,23 @@ struct RollbackCause {
   std::string type;  // Model::message_name
   std::uint64_t primary = 0;
   std::uint64_t secondary = 0;
+};
+
+// One process's share of a run spread over processes.
+struct RankStats {
+  std::uint64_t events_committed = 0;
+  std::uint64_t events_processed = 0;
+  std::uint64_t events_rolled_back = 0;
+  std::uint64_t rollbacks = 0;
+  std::uint64_t anti_messages = 0;
+  std::uint64_t messages_sent = 0;       // events and anti-messages to other processes
+  std::uint64_t anti_messages_sent = 0;  // of which anti-messages
+  std::uint64_t messages_received = 0;   // from other processes
+  std::uint64_t bytes_sent = 0;
+  std::uint64_t bytes_received = 0;
+  double idle_seconds = 0;  // over its workers
+  double wall_seconds = 0;
+  double peak_rss_mb = 0;
 };
 
 struct RunStats {
@@ -120,6 +142,8 @@ struct RunStats {
   std::uint64_t events_safe = 0;
   std::uint64_t safe_horizon_violations = 0;
   std::vector<double> idle_seconds;  // optimistic mode: per worker, time spent waiting
+  unsigned ranks = 1;                // processes (RunOptions::interconnect)
+  std::vector<RankStats> per_rank;   // by rank, when ranks > 1 (threads and idle_seconds: rank 0's)
   std::vector<LpStats> per_lp;
   std::vector<RollbackCause> rollback_causes;  // optimistic mode: non-zero types, by type id
 };

@@ -80,6 +80,12 @@ class RemoteTwins {
     return n;
   }
 
+  // A positive that can no longer be cancelled (committed early, below the safe horizon) and is
+  // about to be freed: it leaves the table, if it is there.
+  void forget(const Event* p) {
+    if (Slot* s = find(live_, p->key_, p->dst_); s != nullptr && s->ev == p) erase(live_, s);
+  }
+
   std::size_t live() const { return live_.count; }
   std::size_t held() const { return held_.count; }
 

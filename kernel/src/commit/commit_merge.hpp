@@ -95,6 +95,21 @@ class CommitMerger {
 
   // Delivers, in key order, every record with time < bound.
   void deliver_below(Time bound, CommitSink& sink) {
+    merge_below(bound, [&](const RecordHeader& h, const std::byte* bytes) {
+      sink.deliver({h.key, h.actor, h.channel, {bytes, h.len}});
+    });
+  }
+  // The same records, appended in key order to `out` (a process that ships them to rank 0).
+  void take_below(Time bound, RecordBatch& out) {
+    merge_below(bound, [&](const RecordHeader& h, const std::byte* bytes) {
+      out.order.push_back(out.data.size());
+      append_record(out.data, h, bytes);
+    });
+  }
+
+ private:
+  template <class F>
+  void merge_below(Time bound, F&& take) {
     for (;;) {
       std::size_t best = pending_.size();
       for (std::size_t s = 0; s < pending_.size(); ++s) {
@@ -107,13 +122,12 @@ class CommitMerger {
       const auto& p = pending_[best];
       const auto& h = p.header(next_[best]);
       const std::byte* bytes = p.data.data() + p.order[next_[best]] + sizeof(RecordHeader);
-      sink.deliver({h.key, h.actor, h.channel, {bytes, h.len}});
+      take(h, bytes);
       ++next_[best];
     }
     compact();
   }
 
- private:
   // Drops delivered records. A batch's order is sorted by key, not by position in data (a
   // worker appends LP by LP, then sorts), so the survivors are copied out in key order.
   void compact() {

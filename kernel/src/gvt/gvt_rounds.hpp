@@ -74,6 +74,39 @@ class GvtRounds {
     return g;
   }
 
+  // Across processes (gvt/rank_rounds.hpp): this process's part of round r once every worker
+  // has cut it: messages sent before the cuts, old-colour messages received so far, and the
+  // earliest time (read after the receipts, so it covers them).
+  struct Part {
+    std::uint64_t sent = 0, received = 0;
+    double min = kInf;
+  };
+  std::optional<Part> part(std::uint64_t r) const {
+    Part p;
+    for (const CutReport& c : reports_) {
+      if (c.reported.load(std::memory_order_acquire) < r) return std::nullopt;
+      p.sent += c.sent_before_cut.load(std::memory_order_relaxed);
+    }
+    for (const CutReport& c : reports_) p.received += c.recv_old.load(std::memory_order_acquire);
+    for (const CutReport& c : reports_)
+      p.min = std::min({p.min, c.local_min.load(std::memory_order_relaxed),
+                        c.late_min.load(std::memory_order_relaxed)});
+    return p;
+  }
+  // Across processes: a message of round r's colour came from another process, so round r has
+  // started; starts it here too if this process has completed the one before.
+  void join(std::uint64_t r) {
+    std::uint64_t expected = r - 1;
+    if (done_.load(std::memory_order_acquire) == r - 1)
+      round_.compare_exchange_strong(expected, r, std::memory_order_acq_rel);
+  }
+  // Whether some worker has already cut a round after r (drawn in by another process's message).
+  bool cut_beyond(std::uint64_t r) const {
+    for (const CutReport& c : reports_)
+      if (c.reported.load(std::memory_order_acquire) > r) return true;
+    return false;
+  }
+
   void publish(std::uint64_t r, double g) {
     history_[r % kHistory].store(g, std::memory_order_relaxed);
     gvt_.store(g, std::memory_order_release);

@@ -11,7 +11,14 @@
 
 namespace uavwarp::detail::optimistic {
 
-inline void free_committed(Lp& lp, EventPool& pool) {
+// Frees the sender's copies of what went to other processes among records [begin, end).
+inline void free_shadows(Lp& lp, Index end, EventPool& pool) {
+  for (Index i = lp.sent.begin(); i < end; ++i)
+    if (is_shadow(lp.sent[i])) pool.release(sent_event(lp.sent[i]));
+}
+
+// shadows: the run spans processes, so some send records hold copies to free.
+inline void free_committed(Lp& lp, EventPool& pool, bool shadows = false) {
   const Index begin = lp.processed.begin();
   const Index end = lp.processed.end();
   const Index ci = lp.commit_idx;
@@ -33,9 +40,11 @@ inline void free_committed(Lp& lp, EventPool& pool) {
   for (Index j = 0, n = keep - begin; j < n; ++j) pool.release(pe[j].ev);
   if (keep < end) {
     const ProcessedEntry& k = lp.processed[keep];
+    if (shadows) free_shadows(lp, k.sent_begin, pool);
     lp.sent.drop_front(k.sent_begin);
     lp.state_bytes.drop_front(k.bytes_begin);
   } else {
+    if (shadows) free_shadows(lp, lp.sent.end(), pool);
     lp.sent.drop_front(lp.sent.end());
     lp.state_bytes.drop_front(lp.state_bytes.end());
   }

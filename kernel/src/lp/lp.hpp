@@ -26,6 +26,19 @@ constexpr std::uint64_t kNoEpoch = ~std::uint64_t{0};
 // cost more than the rare read of another core's line on rollback.) A transport that crosses
 // processes turns this address into an id and back (comm/transport.hpp).
 using SentRecord = Event*;
+// Across processes the positive went as a copy, and the record of such a send is the sender's
+// own copy (worker_remote.hpp), marked in the pointer's low bit (events are whole cache-line
+// blocks): it is freed when the record goes. The mark is in the record, not in the event, since
+// an in-process record may name an event its receiver has already freed and reused.
+inline SentRecord shadow_record(Event* copy) {
+  return reinterpret_cast<Event*>(reinterpret_cast<std::uintptr_t>(copy) | 1);
+}
+inline bool is_shadow(SentRecord r) {
+  return (reinterpret_cast<std::uintptr_t>(r) & 1) != 0;
+}
+inline Event* sent_event(SentRecord r) {
+  return reinterpret_cast<Event*>(reinterpret_cast<std::uintptr_t>(r) & ~std::uintptr_t{1});
+}
 
 // One processed event and what undoing it needs. An event saves its actor's state when it is
 // that actor's first in a checkpoint epoch, at most once, so the snapshot's record lives here

@@ -24,14 +24,18 @@ class Cluster {
     for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));
     sh.worker_of_lp = std::vector<std::atomic<unsigned>>(setup.lps);
     for (LpId l = 0; l < setup.lps; ++l) {
-      // Contiguous LPs on one worker: block partitions keep neighbouring actors together.
-      const unsigned w = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);
+      // Contiguous LPs on one worker: block partitions keep neighbouring actors together. Across
+      // processes the blocks go process by process; another process's LP is held here as
+      // threads + its global worker (Worker::send_remote), and its Lp stays empty.
+      const unsigned g = setup.global_worker_of_lp(l);
+      const bool here = g / setup.threads == setup.rank;
+      const unsigned w = here ? g % setup.threads : setup.threads + g;
       sh.lp_store.push_back(std::make_unique<Lp>(l));
       sh.worker_of_lp[l].store(w, std::memory_order_relaxed);
-      workers[w]->add_lp(sh.lp_store.back().get());
+      if (here) workers[w]->add_lp(sh.lp_store.back().get());
     }
     for (ActorId a = 0; a < setup.actors.size(); ++a)
-      workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
+      if (setup.local(a)) workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
     for (auto& w : workers) w->flush_sends();
   }
   Cluster(const Cluster&) = delete;
@@ -72,6 +76,11 @@ class Cluster {
       s.safe_horizon_violations += w->safe_violations();
       s.events_coasted += w->events_coasted();
       s.idle_seconds.push_back(w->idle_seconds());
+      remote.messages_sent += w->remote_sent();
+      remote.anti_messages_sent += w->remote_antis_sent();
+      remote.messages_received += w->remote_received();
+      remote.bytes_sent += w->remote_bytes_sent();
+      remote.bytes_received += w->remote_bytes_received();
     }
     for (std::size_t t = 0; t < kMsgTypes; ++t) {
       RollbackCause c;
@@ -84,11 +93,14 @@ class Cluster {
       s.rollback_causes.push_back(std::move(c));
     }
     s.gvt_rounds = sh.rounds.done();
+    s.ranks = sh.setup.ranks;
     s.throttle_rounds = sh.throttle.rounds();
     s.lp_migrations = sh.balancer.moves();
     return s;
   }
 
+  // This process's traffic with the others (RankStats' message and byte counts), after the run.
+  RankStats remote;
   CommitSink sink;
   Shared sh;
   std::vector<std::unique_ptr<Worker>> workers;

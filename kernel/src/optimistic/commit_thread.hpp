@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstring>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "commit/profile_writer.hpp"
 #include "executor.hpp"
 #include "optimistic/shared.hpp"
+#include "uavwarp/interconnect.hpp"
 
 namespace uavwarp::detail::optimistic {
 
@@ -25,10 +27,19 @@ class CommitThread {
   CommitThread(Shared& sh, CommitSink& sink)
       : sh_(sh),
         sink_(sink),
-        merger_(sh.slots.size()),
-        profile_(sh.setup.options.profile_path, sh.setup.model.output_status()),
-        latest_gvt_(sh.slots.size(), -kInf),
-        progress_(sh.setup.options.progress, "optimistic", sh.setup.options.end_time) {}
+        ic_(sh.setup.ranks > 1 ? sh.setup.ic : nullptr),
+        root_(ic_ == nullptr || sh.setup.rank == 0),
+        locals_(sh.slots.size()),
+        // Rank 0 merges its workers' output and every other process's, as one source each.
+        sources_(locals_ + (ic_ != nullptr && root_ ? sh.setup.ranks - 1 : 0)),
+        merger_(sources_),
+        profile_(root_ ? sh.setup.options.profile_path : std::string(),
+                 sh.setup.model.output_status()),
+        latest_gvt_(sources_, -kInf),
+        latest_round_(sources_, 0),
+        remote_final_(sources_ - locals_, false),
+        remote_counts_(sources_ - locals_),
+        progress_(sh.setup.options.progress && root_, "optimistic", sh.setup.options.end_time) {}
 
   void run_until_workers_finish() {
     loop();
@@ -43,17 +54,87 @@ class CommitThread {
     for (;;) {
       bool all_done = true;
       for (auto& s : sh_.slots) all_done &= s.finished.load(std::memory_order_acquire);
+      // Rank 0 is done when every other process has sent its last output too.
+      const bool remote_done =
+          std::find(remote_final_.begin(), remote_final_.end(), false) == remote_final_.end();
       collect_pass(all_done ? kInf : -kInf);
-      if (all_done) break;
+      if (all_done && (remote_done || sh_.failed())) break;
       if (progress_.due()) {
         std::uint64_t c = 0, p = 0;
         for (auto& s : sh_.slots) {
           c += s.committed.load(std::memory_order_relaxed);
           p += s.processed.load(std::memory_order_relaxed);
         }
+        for (const auto& rc : remote_counts_) {
+          c += rc.committed;
+          p += rc.processed;
+        }
         progress_.maybe_print(sh_.rounds.gvt(), c, p);
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      std::this_thread::sleep_for(std::chrono::milliseconds(ic_ != nullptr ? 1 : 2));
+    }
+  }
+
+  // What a process ships to rank 0 after each pass: how far its output is complete, its
+  // profile rows, then its committed records in key order (RecordHeader + bytes each).
+  struct Shipment {
+    double bound;
+    std::uint64_t round;
+    std::uint64_t committed, processed;  // for rank 0's progress line
+    std::uint32_t final_pass;
+    std::uint32_t rows;
+  };
+
+  void ship(double bound, bool final_pass) {
+    shipped_records_.clear();
+    merger_.take_below(bound, shipped_records_);
+    const std::uint64_t round = final_pass
+                                    ? ~std::uint64_t{0}
+                                    : *std::min_element(latest_round_.begin(), latest_round_.end());
+    if (!final_pass && shipped_records_.order.empty() && rows_.empty() && bound == shipped_bound_)
+      return;
+    shipped_bound_ = bound;
+    Shipment h{bound, round, 0, 0, final_pass ? 1u : 0u, static_cast<std::uint32_t>(rows_.size())};
+    for (auto& s : sh_.slots) {
+      h.committed += s.committed.load(std::memory_order_relaxed);
+      h.processed += s.processed.load(std::memory_order_relaxed);
+    }
+    message_.resize(sizeof h + rows_.size() * sizeof(ProfileRow));
+    std::memcpy(message_.data(), &h, sizeof h);
+    if (!rows_.empty())
+      std::memcpy(message_.data() + sizeof h, rows_.data(), rows_.size() * sizeof(ProfileRow));
+    rows_.clear();
+    message_.insert(message_.end(), shipped_records_.data.begin(), shipped_records_.data.end());
+    ic_->to_root(message_);
+  }
+
+  // Rank 0: takes in what the other processes shipped.
+  void take_shipments() {
+    unsigned from = 0;
+    while (ic_->at_root(from, message_)) {
+      Shipment h;
+      std::memcpy(&h, message_.data(), sizeof h);
+      const std::size_t source = locals_ + from - 1;
+      const std::size_t rows_at = sizeof h, records_at = rows_at + h.rows * sizeof(ProfileRow);
+      for (std::uint32_t i = 0; i < h.rows; ++i) {
+        ProfileRow r;
+        std::memcpy(&r, message_.data() + rows_at + i * sizeof(ProfileRow), sizeof r);
+        rows_.push_back(r);
+      }
+      received_.clear();
+      for (std::size_t at = records_at; at < message_.size();) {
+        received_.order.push_back(received_.data.size());
+        const auto* hdr = reinterpret_cast<const RecordHeader*>(message_.data() + at);
+        const std::size_t n = record_span(hdr->len);
+        received_.data.insert(received_.data.end(), message_.begin() + at,
+                              message_.begin() + at + n);
+        at += n;
+      }
+      merger_.add(source, received_);
+      latest_gvt_[source] = std::max(latest_gvt_[source], h.bound);
+      latest_round_[source] = std::max(latest_round_[source], h.round);
+      remote_counts_[source - locals_] = {h.committed, h.processed};
+      if (h.final_pass) remote_final_[source - locals_] = true;
     }
   }
 
@@ -78,8 +159,17 @@ class CommitThread {
       }
       taken_.clear();
     }
+    if (ic_ != nullptr && root_) take_shipments();
     double bound = final_bound;
     if (bound != kInf) bound = *std::min_element(latest_gvt_.begin(), latest_gvt_.end());
+    // Rank 0's last pass waits for every other process's last shipment.
+    if (bound == kInf && !remote_final_.empty())
+      for (std::size_t s = locals_; s < sources_; ++s)
+        if (!remote_final_[s - locals_]) bound = std::min(bound, latest_gvt_[s]);
+    if (!root_) {  // the output goes to rank 0, which delivers it
+      if (!sh_.failed()) ship(bound, final_bound == kInf);
+      return;
+    }
     if (!sh_.failed()) merger_.deliver_below(bound, sink_);  // a failed run writes no more
     profile_.write(rows_, bound == kInf
                               ? ~std::uint64_t{0}
@@ -91,12 +181,23 @@ class CommitThread {
 
   Shared& sh_;
   CommitSink& sink_;
+  Interconnect* ic_;  // null in a run of one process
+  bool root_;         // delivers the output (rank 0, or the only process)
+  std::size_t locals_, sources_;
   CommitMerger merger_;
   ProfileWriter profile_;
   std::vector<double> latest_gvt_;
-  std::vector<std::uint64_t> latest_round_ = std::vector<std::uint64_t>(sh_.slots.size(), 0);
+  std::vector<std::uint64_t> latest_round_;
+  std::vector<bool> remote_final_;  // rank 0: by source past the local workers
+  struct Counts {
+    std::uint64_t committed = 0, processed = 0;
+  };
+  std::vector<Counts> remote_counts_;
   std::vector<Handoff> taken_;
   std::vector<ProfileRow> rows_;
+  RecordBatch shipped_records_, received_;
+  std::vector<std::byte> message_;
+  double shipped_bound_ = -kInf;
   Progress progress_;
 };
 

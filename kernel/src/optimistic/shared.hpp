@@ -18,6 +18,7 @@
 #include "event_pool.hpp"
 #include "executor.hpp"
 #include "gvt/gvt_rounds.hpp"
+#include "gvt/rank_rounds.hpp"
 #include "lp/lp.hpp"
 #include "optimism/memory_throttle.hpp"
 #include "time_limits.hpp"
@@ -55,7 +56,9 @@ struct Shared {
         fp(s.actors.size()),
         transport(s.threads, s.options.tuning.ring_slots),
         rounds(s.threads),
-        balancer(s.threads, s.options.balance, s.options.migrate_every, s.options.tuning),
+        // LPs stay where they are across processes: every process computes where an LP is.
+        balancer(s.threads, s.options.balance && s.ranks == 1,
+                 s.ranks == 1 ? s.options.migrate_every : 0, s.options.tuning),
         throttle(s.options.memory_mb) {}
 
   Setup& setup;
@@ -69,6 +72,9 @@ struct Shared {
   std::chrono::steady_clock::time_point t0;
   RingTransport transport;
   GvtRounds rounds;
+  // Across processes (setup.ranks > 1): the other processes, and the rounds' reduction over them.
+  Interconnect* ic = setup.ic;
+  RankRounds rank_rounds;
   LoadBalancer balancer;
   MemoryThrottle throttle;
 

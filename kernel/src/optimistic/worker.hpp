@@ -24,6 +24,8 @@
 #include <vector>
 
 #include "comm/outbox.hpp"
+#include "comm/remote_twins.hpp"
+#include "comm/wire.hpp"
 #include "cpu_relax.hpp"
 #include "event_pool.hpp"
 #include "executor.hpp"
@@ -84,6 +86,10 @@ class Worker final : public Engine {
     // than cores, spinning would hold a core another worker needs: yield early as before.
     // At least one, so that spin = 0 still yields a few times before the first sleep.
     spin_limit_ = std::max(1u, spin_limit(sh.setup.threads, o.tuning.spin));
+    if (sh.setup.ranks > 1) {
+      multi_ = true;
+      to_process_.resize(std::size_t{sh.setup.ranks} * sh.setup.threads);
+    }
   }
 
   void add_lp(Lp* lp) {
@@ -104,7 +110,15 @@ class Worker final : public Engine {
       fail(msg);
       return;
     }
-    if (!in_init_ && !cur_safe_) cur_lp_->sent.push_back(e);
+    const bool recorded = !in_init_ && !cur_safe_;
+    if (recorded) {
+      if (multi_ && sh_.worker_of_lp[setup_.lp_of[e->dst_]].load(std::memory_order_relaxed) >=
+                        setup_.threads) [[unlikely]]
+        cur_lp_->sent.push_back(shadow_record(e));
+      else
+        cur_lp_->sent.push_back(e);
+    }
+    send_recorded_ = recorded;
     route(e);
   }
 
@@ -197,6 +211,8 @@ class Worker final : public Engine {
   void flush_sends() {
     since_flush_ = 0;
     outbox_.flush_all();
+    if (multi_)
+      for (unsigned g = 0; g < to_process_.size(); ++g) flush_process(g);
   }
   // Events sent to other workers and not yet flushed.
   std::size_t unflushed() const { return outbox_.waiting(); }
@@ -239,6 +255,11 @@ class Worker final : public Engine {
   std::uint64_t safe_violations() const { return safe_violations_; }
   std::uint64_t events_coasted() const { return coasted_; }
   double idle_seconds() const { return static_cast<double>(idle_ns_) * 1e-9; }
+  std::uint64_t remote_sent() const { return remote_sent_; }
+  std::uint64_t remote_antis_sent() const { return remote_antis_sent_; }
+  std::uint64_t remote_received() const { return remote_received_; }
+  std::uint64_t remote_bytes_sent() const { return remote_bytes_sent_; }
+  std::uint64_t remote_bytes_received() const { return remote_bytes_received_; }
 
  private:
   Lp& lp_of(const Event* e) { return *sh_.lp_store[setup_.lp_of[e->dst_]]; }
@@ -351,12 +372,20 @@ class Worker final : public Engine {
     sh_.fail_internal(buf);
   }
 
+  // The worker's number in the profile: across processes, its global one (rank * threads + id).
+  unsigned profile_worker() const { return setup_.rank * setup_.threads + id_; }
+
   // Delivery (worker_delivery.hpp).
   template <class F>
   void for_each_received(F&& f);
   void take_in(Event* e);
   void route(Event* e);
   void send_remote(Event* e, unsigned w);
+  // Across processes (worker_remote.hpp).
+  void send_to_process(Event* e, unsigned global_worker);
+  void flush_process(unsigned global_worker);
+  void receive_from_processes();
+  void arrive_from_process(Event* e);
   void push_pending(Event* e) {
     heap_.push(e);
     pending_bytes_ += static_cast<std::int64_t>(EventPool::block_bytes(e->size_class_));
@@ -460,6 +489,20 @@ class Worker final : public Engine {
   std::uint64_t events_safe_ = 0;
   std::uint64_t safe_violations_ = 0;
   std::uint64_t coasted_ = 0;
+  // Across processes: records waiting for each global worker of the other processes (wire
+  // format), the last message taken in, the table that matches anti-messages to positives from
+  // other processes, and the traffic.
+  bool multi_ = false;
+  bool send_recorded_ = false;  // the positive being routed is in its LP's send records
+  struct ToProcess {
+    std::vector<std::byte> bytes;
+    unsigned records = 0;
+  };
+  std::vector<ToProcess> to_process_;
+  std::vector<std::byte> from_process_;
+  RemoteTwins twins_;
+  std::uint64_t remote_sent_ = 0, remote_antis_sent_ = 0, remote_received_ = 0;
+  std::uint64_t remote_bytes_sent_ = 0, remote_bytes_received_ = 0;
   std::unique_ptr<CauseCount[], decltype(&std::free)> causes_{
       static_cast<CauseCount*>(std::calloc(kMsgTypes, sizeof(CauseCount))), &std::free};
 };
@@ -468,4 +511,5 @@ class Worker final : public Engine {
 
 #include "optimistic/worker_delivery.hpp"
 #include "optimistic/worker_execution.hpp"
+#include "optimistic/worker_remote.hpp"
 #include "optimistic/worker_rounds.hpp"

@@ -6,6 +6,7 @@
 namespace uavwarp::detail::optimistic {
 
 inline void Worker::drain() {
+  if (multi_) receive_from_processes();
   // What the other workers sent is handled one drain after it is taken from the transport: taking
   // it asks for the events' lines (the other core wrote them), and by the next drain, a burst
   // of events later, they have arrived; handled at once, the first of them stalled.
@@ -89,6 +90,10 @@ inline void Worker::route(Event* e) {
 // the LP's new worker, which received the anti-message first.
 inline void Worker::send_remote(Event* e, unsigned w) {
   gvt_member_.on_send(*e);
+  if (w >= setup_.threads) [[unlikely]] {  // another process's (Cluster)
+    send_to_process(e, w - setup_.threads);
+    return;
+  }
   if (outbox_.add(w, e) || flush_every_ == 1) outbox_.flush(w);
 }
 

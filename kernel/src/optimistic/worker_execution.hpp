@@ -74,6 +74,7 @@ inline void Worker::commit_now(Lp& lp, Event* e) {
   ++lp.stats.committed;
   ++committed_;
   lp.freed_key = e->key_;
+  if (e->flags_ & Event::kTwinned) twins_.forget(e);
   pool_.release(e);
 }
 
@@ -123,7 +124,7 @@ inline void Worker::rollback(Lp& lp, Index first) {
   Index sent_end = lp.sent.end();
   for (Index i = end; i-- > first;) {
     ProcessedEntry& pe = lp.processed[i];
-    for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(lp.sent[s]);
+    for (Index s = pe.sent_begin; s < sent_end; ++s) send_anti(sent_event(lp.sent[s]));
     sent_end = pe.sent_begin;
     push_pending(pe.ev);
     if (pe.safe) [[unlikely]] {  // the horizon promised that this could not happen

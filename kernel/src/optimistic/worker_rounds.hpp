@@ -74,7 +74,15 @@ inline void Worker::gvt_step() {
 }
 
 inline void Worker::try_complete(std::uint64_t r) {
-  const std::optional<double> claimed = sh_.rounds.claim(r);
+  std::optional<double> claimed;
+  if (multi_) {  // the round after the last completed one, once every process agrees
+    const std::optional<RankRounds::Completed> c = sh_.rank_rounds.poll(sh_.rounds, *sh_.ic);
+    if (!c) return;
+    r = c->round;
+    claimed = c->gvt;
+  } else {
+    claimed = sh_.rounds.claim(r);
+  }
   if (!claimed) return;
   double g = *claimed;
   std::int64_t mem = 0, pending = 0;
@@ -106,6 +114,8 @@ inline void Worker::try_complete(std::uint64_t r) {
       [&](LpId l) { return sh_.worker_of_lp[l].load(std::memory_order_relaxed); },
       static_cast<LpId>(sh_.lp_store.size()));
   sh_.rounds.publish(r, g);
+  // A worker drawn into the next round by another process's message waits for the others here.
+  if (multi_ && sh_.rounds.cut_beyond(r)) sh_.rounds.start_next();
 }
 
 inline std::int64_t Worker::memory_in_use() const {
@@ -120,6 +130,7 @@ inline std::int64_t Worker::memory_in_use() const {
 // rollback can need any more: everything before the newest checkpoint at or below the commit
 // point.
 inline void Worker::fossil_collect(double g, std::uint64_t round) {
+  if (multi_) twins_.forget_below(g);  // before anything below g is freed
   Handoff h = take_spare();
   take_eager_records(g, h.records);
   const double wall = seconds_since(sh_.t0);
@@ -129,14 +140,14 @@ inline void Worker::fossil_collect(double g, std::uint64_t round) {
     if (round <= lp.collected_round) continue;  // done by the worker it came from
     lp.collected_round = round;
     commit(lp, g, round, h.records);
-    free_committed(lp, pool_);
+    free_committed(lp, pool_, multi_);
     if (adaptive_chi_) adapt_checkpoint_interval(lp);
     if (!setup_.options.profile_path.empty()) {
       const LpStats d{lp.stats.committed - lp.reported.committed,
                       lp.stats.processed - lp.reported.processed,
                       lp.stats.rolled_back - lp.reported.rolled_back,
                       lp.stats.rollbacks - lp.reported.rollbacks};
-      h.rows.push_back({round, wall, g, lp.id, id_, lp.lvt.time, d});
+      h.rows.push_back({round, wall, g, lp.id, profile_worker(), lp.lvt.time, d});
       wsum.committed += d.committed;
       wsum.processed += d.processed;
       wsum.rolled_back += d.rolled_back;
@@ -145,7 +156,8 @@ inline void Worker::fossil_collect(double g, std::uint64_t round) {
     }
   }
   if (!setup_.options.profile_path.empty())
-    h.rows.push_back({round, wall, g, -1, id_, heap_.empty() ? kInf : heap_.top_time(), wsum});
+    h.rows.push_back(
+        {round, wall, g, -1, profile_worker(), heap_.empty() ? kInf : heap_.top_time(), wsum});
   if (!h.records.order.empty() || !h.rows.empty()) {
     std::stable_sort(
         h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {

@@ -1,0 +1,68 @@
+// GVT rounds across processes: Mattern's cut extended over ranks. Inside a process the rounds run
+// as before (gvt_rounds.hpp); a round completes only when every process's part agrees: the sum
+// over all processes of messages sent before the cuts equals the sum of old-colour messages
+// received. Each process's part is one snapshot (GvtRounds::part), taken once all its workers have
+// cut, and the parts are combined by a non-blocking all-reduce (sums and minimum), repeated with a
+// fresh snapshot while messages are still in transit. Every process sees the same results, so
+// every one starts the same sequence of reductions, as a collective requires.
+//
+// Whoever of a process's workers polls drives it, one at a time (a flag, never waited on): the
+// reduction is a collective, and only one may be in flight.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <optional>
+
+#include "gvt/gvt_rounds.hpp"
+#include "uavwarp/interconnect.hpp"
+
+namespace uavwarp::detail {
+
+class RankRounds {
+ public:
+  struct Completed {
+    std::uint64_t round;
+    double gvt;
+  };
+
+  // Advances the reduction of the round after the last completed one; returns it when it has
+  // completed (the caller publishes it), nullopt otherwise or when another worker is driving.
+  std::optional<Completed> poll(GvtRounds& rounds, Interconnect& ic) {
+    if (busy_.test_and_set(std::memory_order_acquire)) return std::nullopt;
+    std::optional<Completed> c = step(rounds, ic);
+    busy_.clear(std::memory_order_release);
+    return c;
+  }
+
+  std::uint64_t reductions() const { return reductions_.load(std::memory_order_relaxed); }
+
+ private:
+  std::optional<Completed> step(GvtRounds& rounds, Interconnect& ic) {
+    const std::uint64_t r = rounds.done() + 1;
+    if (!reducing_) {
+      if (rounds.started() < r) return std::nullopt;
+      const std::optional<GvtRounds::Part> p = rounds.part(r);
+      if (!p) return std::nullopt;
+      Interconnect::Reduction mine;
+      mine.sums[0] = p->sent;
+      mine.sums[1] = p->received;
+      mine.mins[0] = p->min;
+      ic.start_reduction(mine);
+      reducing_ = true;
+      reductions_.fetch_add(1, std::memory_order_relaxed);
+      return std::nullopt;
+    }
+    Interconnect::Reduction all;
+    if (!ic.test_reduction(all)) return std::nullopt;
+    reducing_ = false;
+    if (all.sums[0] != all.sums[1]) return std::nullopt;  // in transit: the next poll asks again
+    return Completed{r, all.mins[0]};
+  }
+
+  std::atomic_flag busy_;
+  bool reducing_ = false;  // under busy_
+  std::atomic<std::uint64_t> reductions_{0};
+};
+
+}  // namespace uavwarp::detail
