@@ -14,6 +14,7 @@ add_library(uavwarp_model
   uav/modules/trajectory.cpp
   uav/output/collector.cpp
   uav/output/metrics.cpp
+  uav/output/share.cpp
   uav/output/trajectory_file.cpp
   uav/scenario/params.cpp
   uav/scenario/partition.cpp

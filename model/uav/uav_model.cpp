@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 
 #include "uav/actors/abs.hpp"
 #include "uav/actors/broker.hpp"
@@ -19,12 +21,16 @@
 namespace uavwarp::uav {
 namespace {
 
-void add(SendCounters& total, const SendCounters& c) {
-  for (std::size_t i = 0; i < c.physical.size(); ++i) {
-    total.physical[i] += c.physical[i];
-    total.logical[i] += c.logical[i];
+// Adds actor `id` (of kind A; nullptr: not built here) to the totals.
+template <class A>
+void count(ActorTotals& t, ActorId id, const ActorBase* actor) {
+  if (actor == nullptr) return;
+  const auto& s = static_cast<const A&>(*actor).state;
+  t.add(id, s.sent);
+  if constexpr (std::is_same_v<A, UavActor>) {
+    t.contacts_dropped += s.contacts_dropped;
+    t.knowledge_evicted += s.known.evicted;
   }
-  for (std::size_t i = 0; i < c.radio.size(); ++i) total.radio[i] += c.radio[i];
 }
 
 // The twin on its own: one thread, one LP.
@@ -39,24 +45,6 @@ RunOptions sequential(RunOptions o) {
 UavModel::UavModel(const Params& p, const RunOptions& options, std::string listing,
                    const std::string& origin)
     : sc_(make_scenario(p, options.seed, origin)), options_(options), listing_(std::move(listing)) {
-  const Layout& l = sc_.layout;
-  owned_.reserve(l.actors());
-  for (std::uint32_t i = 0; i < l.uavs; ++i) {
-    auto a = std::make_unique<UavActor>(sc_, i);
-    uavs_.push_back(a.get());
-    owned_.push_back(std::move(a));
-  }
-  for (std::uint32_t j = 0; j < l.targets; ++j)
-    owned_.push_back(std::make_unique<TargetActor>(sc_, j));
-  for (std::uint32_t k = 0; k < l.obstacles(); ++k)
-    owned_.push_back(std::make_unique<ObstacleActor>(sc_, k));
-  owned_.push_back(std::make_unique<GcsActor>(sc_));
-  owned_.push_back(std::make_unique<AbsActor>(sc_));
-  for (std::uint32_t c = 0; c < l.sensor_cells; ++c)
-    owned_.push_back(std::make_unique<SensorCellActor>(sc_, c));
-  for (std::uint32_t c = 0; c < l.broker_cells; ++c)
-    owned_.push_back(std::make_unique<BrokerCellActor>(sc_, c));
-  for (auto& a : owned_) ptrs_.push_back(a.get());
   collector_ = std::make_unique<Collector>(sc_);
   metrics_.strategy = to_string(p.uav.strategy);
   metrics_.count_uavs = p.targets.count_uavs;
@@ -64,6 +52,65 @@ UavModel::UavModel(const Params& p, const RunOptions& options, std::string listi
     metrics_.mnt = p.mnt;
     mnt_known_ = true;
   }
+}
+
+// Ids as in Layout: UAVs, targets, obstacles, GCS, ABS, sensor cells, broker cells.
+void UavModel::build(const std::function<bool(ActorId)>& local) {
+  const Layout& l = sc_.layout;
+  owned_.resize(l.actors());
+  auto want = [&](ActorId id) { return !local || local(id); };
+  for (std::uint32_t i = 0; i < l.uavs; ++i)
+    if (want(l.uav(i))) owned_[l.uav(i)] = std::make_unique<UavActor>(sc_, i);
+  for (std::uint32_t j = 0; j < l.targets; ++j)
+    if (want(l.target(j))) owned_[l.target(j)] = std::make_unique<TargetActor>(sc_, j);
+  for (std::uint32_t k = 0; k < l.obstacles(); ++k)
+    if (want(l.obstacle(k))) owned_[l.obstacle(k)] = std::make_unique<ObstacleActor>(sc_, k);
+  if (want(l.gcs())) owned_[l.gcs()] = std::make_unique<GcsActor>(sc_);
+  if (want(l.abs())) owned_[l.abs()] = std::make_unique<AbsActor>(sc_);
+  for (std::uint32_t c = 0; c < l.sensor_cells; ++c)
+    if (want(l.sensor(c))) owned_[l.sensor(c)] = std::make_unique<SensorCellActor>(sc_, c);
+  for (std::uint32_t c = 0; c < l.broker_cells; ++c)
+    if (want(l.broker(c))) owned_[l.broker(c)] = std::make_unique<BrokerCellActor>(sc_, c);
+  ptrs_.clear();
+  for (auto& a : owned_) ptrs_.push_back(a.get());
+  built_ = true;
+}
+
+std::span<ActorBase* const> UavModel::actors() {
+  if (!built_) build({});
+  return ptrs_;
+}
+
+void UavModel::build_only(const std::function<bool(ActorId)>& local) {
+  if (built_) throw std::logic_error("uav: build_only() after the actors were built");
+  build(local);
+}
+
+ActorTotals UavModel::built_totals() const {
+  const Layout& l = sc_.layout;
+  auto at = [&](ActorId id) { return id < owned_.size() ? owned_[id].get() : nullptr; };
+  ActorTotals t;
+  for (std::uint32_t i = 0; i < l.uavs; ++i) count<UavActor>(t, l.uav(i), at(l.uav(i)));
+  for (std::uint32_t j = 0; j < l.targets; ++j) count<TargetActor>(t, l.target(j), at(l.target(j)));
+  for (std::uint32_t k = 0; k < l.obstacles(); ++k)
+    count<ObstacleActor>(t, l.obstacle(k), at(l.obstacle(k)));
+  count<GcsActor>(t, l.gcs(), at(l.gcs()));
+  count<AbsActor>(t, l.abs(), at(l.abs()));
+  for (std::uint32_t c = 0; c < l.sensor_cells; ++c)
+    count<SensorCellActor>(t, l.sensor(c), at(l.sensor(c)));
+  for (std::uint32_t c = 0; c < l.broker_cells; ++c)
+    count<BrokerCellActor>(t, l.broker(c), at(l.broker(c)));
+  return t;
+}
+
+std::vector<std::byte> UavModel::final_share() const {
+  return built_totals().to_bytes();
+}
+
+void UavModel::absorb_share(std::span<const std::byte> share) {
+  const ActorTotals t = ActorTotals::from_bytes(share);
+  if (!absorbed_) absorbed_.emplace();
+  absorbed_->add(t);
 }
 
 std::string UavModel::message_name(MsgType type) const {
@@ -142,6 +189,14 @@ void UavModel::on_commit(const OutputRecord& record) {
 void UavModel::compute_metrics() {
   Metrics& m = metrics_;
   const Layout& l = sc_.layout;
+  // The message counters: summed from the actors, or from every process's share. Each actor
+  // must count once.
+  const ActorTotals total = absorbed_ ? *absorbed_ : built_totals();
+  const std::uint64_t all = l.actors();
+  if (total.actors != all || total.id_sum != all * (all - 1) / 2)
+    throw RunError("uav: the message counters cover " + std::to_string(total.actors) + " of the " +
+                   std::to_string(all) + " actors (" +
+                   (absorbed_ ? "a share missing or absorbed twice" : "not all built here") + ")");
   m.uavs = l.uavs;
   m.targets = l.targets;
   double nt_sum = 0;
@@ -182,24 +237,8 @@ void UavModel::compute_metrics() {
   m.collision_slices = collector_->collision_slices();
   m.trajectory_frames = collector_->trajectory_frames();
 
-  SendCounters total;
-  m.contacts_dropped = m.knowledge_evicted = 0;
-  for (std::uint32_t i = 0; i < l.uavs; ++i) {
-    const UavState& s = uavs_[i]->state;
-    add(total, s.sent);
-    m.contacts_dropped += s.contacts_dropped;
-    m.knowledge_evicted += s.known.evicted;
-  }
-  for (std::uint32_t j = 0; j < l.targets; ++j)
-    add(total, static_cast<TargetActor&>(*owned_[l.target(j)]).state.sent);
-  for (std::uint32_t k = 0; k < l.obstacles(); ++k)
-    add(total, static_cast<ObstacleActor&>(*owned_[l.obstacle(k)]).state.sent);
-  add(total, static_cast<GcsActor&>(*owned_[l.gcs()]).state.sent);
-  add(total, static_cast<AbsActor&>(*owned_[l.abs()]).state.sent);
-  for (std::uint32_t c = 0; c < l.sensor_cells; ++c)
-    add(total, static_cast<SensorCellActor&>(*owned_[l.sensor(c)]).state.sent);
-  for (std::uint32_t c = 0; c < l.broker_cells; ++c)
-    add(total, static_cast<BrokerCellActor&>(*owned_[l.broker(c)]).state.sent);
+  m.contacts_dropped = total.contacts_dropped;
+  m.knowledge_evicted = total.knowledge_evicted;
   m.messages_by_type.clear();
   m.kernel_messages_by_type.clear();
   m.radio_messages_by_kind.clear();

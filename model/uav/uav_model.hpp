@@ -1,27 +1,30 @@
 // The UAV coordination model of Jang, Reddy, Tosic, Chen and Agha, "An Actor-Based Simulation
 // for Studying UAV Coordination": GCS, ABS, UAVs, targets, obstacles, Sensor Simulator and
 // Active Broker cells as actors; its results (metrics.hpp) and output files (README.md).
-// One instance runs once.
+// One instance runs once. The actors are built when the kernel first asks for them (all, or in
+// a run spread over processes only this process's: build_only); finish() reads their message
+// counters, or the shares of every process (final_share, absorb_share: output/share.hpp).
 #pragma once
 
 #include <atomic>
+#include <cstddef>
+#include <functional>
 #include <future>
 #include <memory>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "uav/output/collector.hpp"
 #include "uav/output/metrics.hpp"
+#include "uav/output/share.hpp"
 #include "uav/scenario/params.hpp"
 #include "uav/scenario/scenario.hpp"
 #include "uavwarp/model.hpp"
 #include "uavwarp/run.hpp"
 
 namespace uavwarp::uav {
-
-class UavActor;
-class TargetActor;
-class ObstacleActor;
 
 class UavModel final : public Model {
  public:
@@ -32,7 +35,12 @@ class UavModel final : public Model {
   ~UavModel() override;
 
   std::string_view name() const override { return "uav"; }
-  std::span<ActorBase* const> actors() override { return ptrs_; }
+  // Builds the actors on the first call: every one, or after build_only() only the local ones
+  // (nullptr in the others' places).
+  std::span<ActorBase* const> actors() override;
+  std::size_t actor_count() const override { return sc_.layout.actors(); }
+  // Before actors() only (throws std::logic_error after).
+  void build_only(const std::function<bool(ActorId)>& local) override;
   Time lookahead() const override { return sc_.dt(); }
   // Time-stepped: one slice past GVT keeps every event below the safe horizon (bench/README.md,
   // "The window": 10-20% faster than two slices on 2 cores, and no rollbacks).
@@ -46,6 +54,11 @@ class UavModel final : public Model {
   void after_run(const RunStats& stats) override;
   void on_commit(const OutputRecord& record) override;
   std::uint64_t finish() override;
+  // The message counters of the actors built here, summed (ActorTotals' bytes).
+  std::vector<std::byte> final_share() const override;
+  // Adds one process's share; once any is absorbed, finish() reads the shares' sum, which must
+  // cover every actor exactly once (RunError otherwise), instead of the actors.
+  void absorb_share(std::span<const std::byte> share) override;
 
   const Scenario& scenario() const { return sc_; }
   const Metrics& metrics() const { return metrics_; }
@@ -56,6 +69,9 @@ class UavModel final : public Model {
   static double measure_mnt(const Params& p, const RunOptions& options);
 
  private:
+  void build(const std::function<bool(ActorId)>& local);
+  // What finish() needs of the actors built here.
+  ActorTotals built_totals() const;
   void compute_metrics();
   void write_tables();
   void write_summary(const RunStats* stats);
@@ -64,9 +80,11 @@ class UavModel final : public Model {
   RunOptions options_;
   std::string listing_;
   std::string out_dir_;
+  // By ActorId, nullptr for an actor not built here; empty until built.
   std::vector<std::unique_ptr<ActorBase>> owned_;
   std::vector<ActorBase*> ptrs_;
-  std::vector<UavActor*> uavs_;
+  bool built_ = false;
+  std::optional<ActorTotals> absorbed_;  // the shares' sum, once one was absorbed
   std::unique_ptr<Collector> collector_;
   Metrics metrics_;
   bool mnt_known_ = false;
