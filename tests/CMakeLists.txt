@@ -14,6 +14,8 @@ add_dependencies(uavwarp_tests uavwarp)
 gtest_discover_tests(uavwarp_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # The plotting scripts in tools/ (Python, run by CTest).
 add_subdirectory(plots)
+# Runs across processes, under mpirun.
+add_subdirectory(mpi)
 # The Simulation Viewer in headless Chromium.
 add_subdirectory(viewer)
 # The installed package, used by an outside project (examples/). Not under the sanitizers: the

@@ -276,6 +276,13 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   const bool root = g_ranks == nullptr || g_ranks->rank() == 0;
   if (g_ranks != nullptr) {
     check_same_everywhere(*g_ranks, c);
+    if (c.options.mode != uavwarp::Mode::optimistic) {  // before any output exists
+      g_failed_everywhere = true;  // every process has the same mode
+      throw RunError("a run across " + std::to_string(g_ranks->size()) +
+                     " processes needs optimistic mode ('" +
+                     std::string(uavwarp::to_string(c.options.mode)) +
+                     "' runs in one process: start it without mpirun, or with -np 1)");
+    }
     c.options.interconnect = g_ranks;
   }
 

@@ -138,6 +138,7 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   o.profile_path.clear();
   o.message_log_path.clear();
   o.on_committed_message = nullptr;  // the twin's messages are not the reported run's
+  o.interconnect = nullptr;          // nor is it spread over the processes of the main run
   UavModel model(twin, o);
   run(model, o);
   return model.metrics().nt_mean;

@@ -1,0 +1,54 @@
+# Runs across processes under mpirun, compared with a run in one process (same_results.sh), and
+# the ways such a run must fail (faults.sh). Only in a build with MPI.
+if(NOT UAVWARP_MPI)
+  return()
+endif()
+# Open MPI is not built with ThreadSanitizer, so TSan cannot see its synchronisation and would
+# report Open MPI's own accesses to the buffers handed to it; the threaded kernel itself is
+# covered by the in-process tests under TSan.
+if(UAVWARP_SANITIZE STREQUAL "thread")
+  message(STATUS "tests/mpi: skipped under ThreadSanitizer (Open MPI is not instrumented)")
+  return()
+endif()
+
+set(SAME ${CMAKE_CURRENT_SOURCE_DIR}/same_results.sh)
+set(PHOLD ${PROJECT_SOURCE_DIR}/configs/phold.toml)
+set(SMALL ${PROJECT_SOURCE_DIR}/configs/small.toml)
+set(PHOLD_SHORT --set run.end_time=40 --set phold.actors=1024)
+# Open MPI's allocations live to the end of the process (LeakSanitizer would report them).
+set(MPI_ENV "ASAN_OPTIONS=detect_leaks=0")
+
+function(mpi_test name ranks threads)
+  add_test(NAME mpi.${name} COMMAND ${SAME} $<TARGET_FILE:uavwarp> ${ARGN})
+  math(EXPR cpus "${ranks} * ${threads}")
+  set_tests_properties(mpi.${name} PROPERTIES TIMEOUT 600 PROCESSORS ${cpus}
+                       ENVIRONMENT "${MPI_ENV}" LABELS mpi)
+endfunction()
+
+# PHOLD: every R x T of the issue, several K (K = 4 R T and 8 R T).
+foreach(r 1 2 3)
+  foreach(t 1 2)
+    math(EXPR k4 "4 * ${r} * ${t}")
+    math(EXPR k8 "8 * ${r} * ${t}")
+    mpi_test(phold.R${r}T${t}K${k4} ${r} ${t} ${PHOLD} ${r} ${t} ${k4} ${PHOLD_SHORT})
+    mpi_test(phold.R${r}T${t}K${k8} ${r} ${t} ${PHOLD} ${r} ${t} ${k8} ${PHOLD_SHORT} --seed 7)
+  endforeach()
+endforeach()
+mpi_test(phold.lookahead0 2 2 ${PHOLD} 2 2 16 ${PHOLD_SHORT} --set phold.lookahead=0)
+mpi_test(phold.remote1 3 1 ${PHOLD} 3 1 12 ${PHOLD_SHORT} --set phold.remote=1.0)
+mpi_test(phold.trace 2 1 ${PHOLD} 2 1 8 ${PHOLD_SHORT} --set phold.trace=true)
+mpi_test(phold.cereal_state 2 2 ${PHOLD} 2 2 16 ${PHOLD_SHORT} --set phold.state_bytes=64)
+
+# The UAV model, each strategy: unbounded optimism (rollbacks across processes) and the
+# model's own window (every event below the safe horizon).
+foreach(s self-interested sharing team)
+  mpi_test(small.${s} 2 2 ${SMALL} 2 2 8 --set "uav.strategy=\"${s}\"" --set kernel.window=0)
+  mpi_test(small.${s}.R3 3 1 ${SMALL} 3 1 12 --set "uav.strategy=\"${s}\"" --set kernel.window=0
+           --seed 3)
+endforeach()
+mpi_test(small.window 3 1 ${SMALL} 3 1 12)
+set_tests_properties(mpi.small.window PROPERTIES ENVIRONMENT "${MPI_ENV};UAVWARP_EXPECT_ROLLBACKS=0")
+
+add_test(NAME mpi.faults COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh $<TARGET_FILE:uavwarp> ${PHOLD})
+set_tests_properties(mpi.faults PROPERTIES TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${MPI_ENV}"
+                     LABELS mpi)
