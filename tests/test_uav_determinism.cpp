@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -65,12 +66,34 @@ TEST(UavSafeHorizon, HoldsWhileLpsMoveBetweenWorkers) {
   EXPECT_GT(migrations, 0u);
 }
 
-class UavDeterminism : public ::testing::TestWithParam<const char*> {};
+// A strategy and its variant's keys. The three strategies as configured by default run the
+// whole matrix; the team variants and the information exchange run sequential, lock-step and
+// optimistic with two workers (the 3x3 split with K=3).
+struct Variant {
+  const char* name;
+  std::vector<std::string> keys;
+  bool all_execs;
+};
+void PrintTo(const Variant& v, std::ostream* os) {
+  *os << v.name;
+}
+
+const std::vector<Exec> kVariantExecs = {{"sequential", 1, 1, true},
+                                         {"lockstep", 2, 3, false},
+                                         {"optimistic", 2, 3, true},
+                                         {"optimistic", 2, 16, false}};
+
+class UavDeterminism : public ::testing::TestWithParam<Variant> {};
 
 TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
-  const std::string strategy = GetParam();
+  const Variant& v = GetParam();
+  const std::string strategy = v.name;
+  auto config = [&](std::vector<std::string> more) {
+    more.insert(more.begin(), v.keys.begin(), v.keys.end());
+    return small_config(more);
+  };
   // The reference measures MNT with the target-free twin; the others reuse it.
-  const RunOutput ref = run_config(small_config({"uav.strategy=" + strategy}));
+  const RunOutput ref = run_config(config({}));
   ASSERT_TRUE(ref.metrics.mnt_measured);
   ASSERT_GT(ref.metrics.mnt, 0.0);
   char mnt[64];
@@ -78,15 +101,14 @@ TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
   std::uint64_t rollbacks = 0;
   for (const char* cells : {"[1,1]", "[3,3]"}) {
     std::uint64_t split_fp = 0;
-    for (const Exec& e : kExecs) {
+    for (const Exec& e : v.all_execs ? kExecs : kVariantExecs) {
       if (std::string(cells) != "[1,1]" && !e.split_too) continue;
       const std::string what = strategy + " cells " + cells + " " + e.mode +
                                " T=" + std::to_string(e.threads) + " K=" + std::to_string(e.lps);
-      const RunOutput r = run_config(
-          small_config({"uav.strategy=" + strategy, std::string("sensor.cells=") + cells,
-                        std::string("broker.cells=") + cells, std::string("kernel.mode=") + e.mode,
-                        "kernel.threads=" + std::to_string(e.threads),
-                        "kernel.lps=" + std::to_string(e.lps), "kernel.window=5", mnt}));
+      const RunOutput r = run_config(config(
+          {std::string("sensor.cells=") + cells, std::string("broker.cells=") + cells,
+           std::string("kernel.mode=") + e.mode, "kernel.threads=" + std::to_string(e.threads),
+           "kernel.lps=" + std::to_string(e.lps), "kernel.window=5", mnt}));
       if (split_fp == 0) split_fp = r.stats.fingerprint;
       EXPECT_EQ(r.stats.fingerprint, split_fp) << what;
       EXPECT_EQ(r.stats.gvt_violations, 0u) << what;
@@ -108,14 +130,29 @@ TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
   EXPECT_GT(ref.metrics.asc, 0.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(Strategies, UavDeterminism,
-                         ::testing::Values("self-interested", "sharing", "team"),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           for (char& c : n)
-                             if (c == '-') c = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Strategies, UavDeterminism,
+    ::testing::Values(
+        Variant{"self_interested", {"uav.strategy=self-interested"}, true},
+        Variant{"sharing", {"uav.strategy=sharing"}, true},
+        Variant{"team", {"uav.strategy=team"}, true},
+        Variant{"team_distance", {"uav.strategy=team", "team.award=\"distance\""}, false},
+        Variant{"team_leader_bids", {"uav.strategy=team", "team.leader_bids=true"}, false},
+        // Worth sending several UAVs (3,000 s for one), and a member decommits.
+        Variant{"team_k3_leveled",
+                {"uav.strategy=team", "team.max_uavs_per_target=3", "team.commitment=\"leveled\"",
+                 "targets.value=3000", "uav.exchange_on_meeting=true"},
+                false},
+        Variant{"team_leveled_exchange",
+                {"uav.strategy=team", "team.commitment=\"leveled\"", "team.decommit_penalty=0",
+                 "uav.exchange_on_meeting=true"},
+                false},
+        Variant{
+            "sharing_exchange", {"uav.strategy=sharing", "uav.exchange_on_meeting=true"}, false},
+        Variant{"self_interested_exchange",
+                {"uav.strategy=self-interested", "uav.exchange_on_meeting=true"},
+                false}),
+    [](const auto& info) { return std::string(info.param.name); });
 
 TEST(UavDeterminismLog, CommittedMessageLogIsTheSameInEveryMode) {
   std::string logs[2];
@@ -151,6 +188,22 @@ TEST(UavDeterminismLog, SmallScenarioExercisesEveryProtocolMessage) {
       run_config(small_config({"uav.strategy=team", "metrics.mnt=1"}), false).metrics;
   for (const char* k : {"cfp", "bid", "award", "reject", "report", "secede"})
     EXPECT_GT(radio(team, k), 0u) << k;
+  auto cnp = [](const Metrics& m, const std::string& what) {
+    for (const auto& [k, n] : m.contract_net)
+      if (k == what) return n;
+    return std::uint64_t{0};
+  };
+  // Awards really happen (the old protocol made 2 in 145 calls on the paper scenario).
+  for (const char* k : {"calls", "bids", "awards", "secessions"}) EXPECT_GT(cnp(team, k), 0u) << k;
+  const Metrics several =
+      run_config(small_config({"uav.strategy=team", "metrics.mnt=1", "team.max_uavs_per_target=3",
+                               "team.commitment=\"leveled\"", "targets.value=3000",
+                               "uav.exchange_on_meeting=true"}),
+                 false)
+          .metrics;
+  EXPECT_GT(several.mean_uavs_per_target, 1.2);
+  EXPECT_GT(cnp(several, "decommits"), 0u);
+  EXPECT_GT(radio(several, "exchange"), 0u);
   const Metrics self =
       run_config(small_config({"uav.strategy=self-interested", "metrics.mnt=1"}), false).metrics;
   for (const auto& [k, n] : self.radio_messages_by_kind) EXPECT_EQ(n, 0u) << k;

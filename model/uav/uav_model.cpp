@@ -178,15 +178,34 @@ void UavModel::compute_metrics() {
     m.targets_emptied += t.emptied >= 0;
   }
   m.utility_total = collector_->utility_total();
+  m.time_to_50pct_utility = collector_->time_to_utility(50);
+  m.time_to_90pct_utility = collector_->time_to_utility(90);
+  std::uint64_t consumed = 0, servers = 0;
+  for (const TargetResult& t : collector_->targets())
+    if (!t.servers.empty()) {
+      ++consumed;
+      servers += t.servers.size();
+    }
+  m.mean_uavs_per_target =
+      consumed ? static_cast<double>(servers) / static_cast<double>(consumed) : 0.0;
   m.collisions = collector_->collisions();
   m.collision_slices = collector_->collision_slices();
   m.trajectory_frames = collector_->trajectory_frames();
 
   SendCounters total;
+  TeamCounters cnp;
   m.contacts_dropped = m.knowledge_evicted = 0;
   for (std::uint32_t i = 0; i < l.uavs; ++i) {
     const UavState& s = uavs_[i]->state;
     add(total, s.sent);
+    const TeamCounters& c = s.team.counts;
+    cnp.calls += c.calls;
+    cnp.bids += c.bids;
+    cnp.awards += c.awards;
+    cnp.declines += c.declines;
+    cnp.reassignments += c.reassignments;
+    cnp.decommits += c.decommits;
+    cnp.secessions += c.secessions;
     m.contacts_dropped += s.contacts_dropped;
     m.knowledge_evicted += s.known.evicted;
   }
@@ -213,10 +232,19 @@ void UavModel::compute_metrics() {
     m.radio_messages_by_kind.emplace_back(radio_kind_name(static_cast<RadioKind>(k)),
                                           total.radio[k]);
 
+  m.contract_net = {{"calls", cnp.calls},
+                    {"bids", cnp.bids},
+                    {"awards", cnp.awards},
+                    {"declines", cnp.declines},
+                    {"reassignments", cnp.reassignments},
+                    {"decommits", cnp.decommits},
+                    {"secessions", cnp.secessions}};
+
   Digest d(collector_->digest());
   d.add(m.mnt).add(m.asc).add(std::uint64_t{m.uavs_landed});
   for (const auto& [name, n] : m.messages_by_type) d.add(n);
   for (const auto& [name, n] : m.radio_messages_by_kind) d.add(n);
+  for (const auto& [name, n] : m.contract_net) d.add(n);
   m.result_fingerprint = d.value();
 }
 

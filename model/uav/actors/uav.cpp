@@ -1,5 +1,6 @@
 #include "uav/actors/uav.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "uav/common/counters.hpp"
@@ -82,6 +83,9 @@ void UavActor::on_report(UavCtx&, const SensorReport& r) {
   const double previous = state.last_report;
   state.last_report = r.obs_time;
   state.contacts_dropped += r.dropped;
+  Neighbours& nb = state.neighbours;
+  std::array<std::uint32_t, kMaxNeighbours> now_seen{};
+  std::uint8_t seen_count = 0;
   ObstaclePicture& obs = state.obstacles;
   obs.obs_time = r.obs_time;
   obs.count = 0;
@@ -97,7 +101,19 @@ void UavActor::on_report(UavCtx&, const SensorReport& r) {
                                            r.obs_time, state.engaged);
       k.set(KnownTarget::kSensed);
       if (!was_visible) k.set(KnownTarget::kFresh);
+    } else if (c.kind == ObjectKind::uav && c.id != index_ && sc_.p.uav.exchange_on_meeting &&
+               seen_count < kMaxNeighbours) {
+      now_seen[seen_count++] = c.id;
+      const bool known =
+          std::find(nb.ids.begin(), nb.ids.begin() + nb.count, c.id) != nb.ids.begin() + nb.count;
+      const bool queued = std::find(nb.met.begin(), nb.met.begin() + nb.met_count, c.id) !=
+                          nb.met.begin() + nb.met_count;
+      if (!known && !queued && nb.met_count < kMaxNeighbours) nb.met[nb.met_count++] = c.id;
     }
+  }
+  if (sc_.p.uav.exchange_on_meeting) {
+    nb.ids = now_seen;
+    nb.count = seen_count;
   }
 }
 
@@ -106,7 +122,7 @@ void UavActor::tick(UavCtx& u) {
   if (plan_and_move(u) && state.phase == Phase::mission) {
     state.phase = Phase::holding;
     state.t_land_request = u.now();
-    state.team.role = Role::none;
+    if (sc_.p.uav.strategy == Strategy::team) team_leave(u);
     emit_event(u, UavEventKind::landing_request);
     counted_send(u.ctx, state.sent, sc_.layout.abs(), sc_.dt(),
                  LandingRequest{index_, sc_.uav_base[index_]});

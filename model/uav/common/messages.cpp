@@ -57,6 +57,10 @@ std::string_view radio_kind_name(RadioKind k) {
       return "report";
     case RadioKind::secede:
       return "secede";
+    case RadioKind::revoke:
+      return "revoke";
+    case RadioKind::exchange:
+      return "exchange";
     default:
       return {};
   }

@@ -167,7 +167,9 @@ enum class RadioKind : std::uint8_t {
   award,      // team: the leader gives a target to a bidder
   reject,     // team: the leader turns a bidder down
   report,     // team: a member tells its leader of a new target
-  secede,     // team: a member leaves (target consumed, or award declined)
+  secede,     // team: a member leaves (target consumed, or award declined or decommitted)
+  revoke,     // team, leveled commitment: the leader takes an awarded target back
+  exchange,   // uav.exchange_on_meeting: what a UAV knows, to a UAV it has just met
   kinds
 };
 std::string_view radio_kind_name(RadioKind k);
@@ -176,7 +178,9 @@ struct TargetInfo {
   std::uint32_t id = 0;
   float x = 0, y = 0, vx = 0, vy = 0;
   float value = 0;
-  float cost = 0;  // found: the claimant's distance; bid: the bidder's cost
+  // found: the claimant's distance; cfp: kKept / kReopened / 0 (up for bids); award: the
+  // number of UAVs sent; exchange: the claimant's id, or -1 (a float holds ids below 2^24)
+  float cost = 0;
   template <class A>
   void serialize(A& a) {
     a(id, x, y, vx, vy, value, cost);

@@ -41,37 +41,77 @@ struct ObstaclePicture {
 };
 
 // The team (Contract Net) strategy's protocol state.
-inline constexpr std::size_t kMaxPending = 8;
-inline constexpr std::size_t kMaxBids = 12;
-inline constexpr std::size_t kMaxMembers = 16;
-inline constexpr std::size_t kMaxAwardsIn = 4;
+inline constexpr std::size_t kMaxPending = 8;   // a leader's targets not yet offered or awarded
+inline constexpr std::size_t kMaxBids = 12;     // bids one call collects
+inline constexpr std::size_t kMaxMembers = 16;  // a leader's outstanding (member, target) awards
+inline constexpr std::size_t kMaxHeld = 6;      // targets one UAV has committed to serve
+inline constexpr std::size_t kMaxCallsIn = 4;   // calls for proposals heard in one slice
+inline constexpr std::size_t kMaxAwardsIn = 8;  // awarded targets heard in one slice
+inline constexpr std::size_t kMaxRevokesIn = 4;
+
+// What the metrics report of the Contract Net (counted where it happens, so only committed
+// events count).
+struct TeamCounters {
+  std::uint32_t calls = 0, bids = 0, awards = 0, declines = 0, reassignments = 0, decommits = 0,
+                secessions = 0;
+};
+
 struct TeamState {
-  Role role = Role::none;
+  Role role = Role::none;  // as the viewer shows it: leader, member of `leader`'s team, or none
   std::uint32_t leader = 0;
-  // as a bidder
-  bool bid_pending = false;
-  std::uint32_t bid_leader = 0;
-  double bid_deadline = 0;
-  bool rejected = false;
-  // the call for proposals heard since the last tick (lowest leader id wins)
-  bool cfp_heard = false;
-  std::uint32_t cfp_leader = 0;
-  std::uint8_t cfp_count = 0;
-  std::array<TargetInfo, kMaxRadioItems> cfp_items{};
+  // ---- as a server: the targets this UAV has committed to, each with the leader that gave it
+  // (itself for its own), the number of UAVs sent to it, and when it was taken
+  std::uint8_t held_count = 0;
+  std::array<std::uint32_t, kMaxHeld> held{}, held_leader{};
+  std::array<std::uint8_t, kMaxHeld> held_servers{};
+  // ---- heard since the last tick
+  std::uint8_t calls_in = 0;
+  std::array<std::uint32_t, kMaxCallsIn> call_leader{};
+  std::array<std::uint8_t, kMaxCallsIn> call_count{};
+  std::array<std::array<TargetInfo, kMaxRadioItems>, kMaxCallsIn> call_items{};
   std::uint8_t awards_in = 0;
   std::array<std::uint32_t, kMaxAwardsIn> award_leader{}, award_target{};
-  // as a leader
-  double cfp_deadline = -1;  // < 0: no call outstanding
-  double last_cfp = -1e300;
-  std::uint8_t pending_count = 0;  // targets the team still has to assign
+  std::array<std::uint8_t, kMaxAwardsIn> award_servers{};
+  std::uint8_t revokes_in = 0;
+  std::array<std::uint32_t, kMaxRevokesIn> revoke_leader{}, revoke_target{};
+  // ---- as a bidder: the calls answered lately (an award for a call answered longer ago than
+  // team.award_timeout is stale and declined)
+  std::array<std::uint32_t, kMaxCallsIn> bid_leader{};
+  std::array<double, kMaxCallsIn> bid_time{-1.0, -1.0, -1.0, -1.0};
+  // ---- as a leader
+  bool leading = false;
+  bool reopen = false;           // leveled: a member became free; reconsider the assignment
+  double cfp_deadline = -1;      // < 0: no call outstanding
+  double last_cfp = -1e300;      // the last call with anything up for bids
+  double last_refresh = -1e300;  // the last call at all (reservations expire without one)
+  std::uint8_t pending_count = 0;
   std::array<std::uint32_t, kMaxPending> pending{};
-  std::uint8_t announced_count = 0;  // the targets of the outstanding call
-  std::array<std::uint32_t, kMaxPending> announced{};
+  // the targets of the outstanding call: who holds each now (kNobody: no one) and when that
+  // holder was expected to reach it
+  std::uint8_t announced_count = 0;
+  std::array<std::uint32_t, kMaxRadioItems> announced{}, announced_holder{};
+  std::array<double, kMaxRadioItems> announced_arrival{};
+  // bids: where each bidder is, where and when (s after the bid) it is free, its free places,
+  // and which of the announced targets it bids on
   std::uint8_t bid_count = 0;
   std::array<std::uint32_t, kMaxBids> bidder{};
-  std::array<std::array<float, kMaxPending>, kMaxBids> bid_cost{};
+  std::array<Vec2, kMaxBids> bid_pos{}, bid_free_pos{};
+  std::array<float, kMaxBids> bid_free_time{};
+  std::array<std::uint8_t, kMaxBids> bid_slots{};
+  std::array<std::uint16_t, kMaxBids> bid_mask{};
+  // outstanding awards, with the arrival the award was based on
   std::uint8_t member_count = 0;
   std::array<std::uint32_t, kMaxMembers> member{}, member_target{};
+  std::array<double, kMaxMembers> member_arrival{};
+  TeamCounters counts;
+};
+
+// uav.exchange_on_meeting: the UAVs in the previous radar picture (a UAV not among them is a
+// new neighbour) and the new neighbours not yet told.
+inline constexpr std::size_t kMaxNeighbours = 16;
+struct Neighbours {
+  std::uint8_t count = 0, met_count = 0;
+  std::array<std::uint32_t, kMaxNeighbours> ids{}, met{};
 };
 
 struct UavState {
@@ -89,6 +129,7 @@ struct UavState {
   std::uint32_t radio_seq = 0;
   std::uint32_t contacts_dropped = 0;
   TeamState team;
+  Neighbours neighbours;
   SendCounters sent;
 };
 static_assert(std::is_trivially_copyable_v<UavState>);

@@ -66,6 +66,11 @@ void Collector::write_row(double second) {
     landed += f.phase == Phase::landed;
   }
   const double u = utility_total();
+  const double total = sc_.p.targets.value * static_cast<double>(targets_.size());
+  // Rows, not records: a row sums the targets in index order, so the crossing does not depend
+  // on the order of records within a time.
+  if (t50_ < 0 && total > 0 && u >= 0.5 * total) t50_ = second;
+  if (t90_ < 0 && total > 0 && u >= 0.9 * total) t90_ = second;
   digest_.add(second).add(u).add(std::uint64_t{found}).add(std::uint64_t{emptied});
   utility_.printf("%.10g,%.10g,%u,%u,%u,%u\n", second, u, found, emptied, airborne, landed);
 }

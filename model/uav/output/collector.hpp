@@ -57,6 +57,9 @@ class Collector {
   double utility_total() const;
   std::uint64_t digest() const { return digest_.value(); }
   std::uint64_t trajectory_frames() const { return traj_.frames(); }
+  // The first second whose row reached `fraction` of the targets' total initial value (< 0:
+  // none did).
+  double time_to_utility(int percent) const { return percent == 50 ? t50_ : t90_; }
 
  private:
   void advance(double t);
@@ -74,6 +77,7 @@ class Collector {
   std::map<std::pair<std::uint32_t, std::uint32_t>, double> last_collision_;
   std::uint64_t episodes_ = 0, collision_slices_ = 0;
   double last_time_ = 0;
+  double t50_ = -1, t90_ = -1;
   std::uint64_t next_row_ = 0, next_frame_ = 0;
   double interval_ = 1.0;
   bool writing_ = false;

@@ -16,6 +16,10 @@ ordered_json counts(const Counts& c) {
   return o;
 }
 
+ordered_json seconds_or_null(double s) {
+  return s < 0 ? ordered_json(nullptr) : ordered_json(s);
+}
+
 ordered_json metrics_object(const Metrics& m) {
   return {
       {"strategy", m.strategy},
@@ -34,6 +38,10 @@ ordered_json metrics_object(const Metrics& m) {
       {"collisions", m.collisions},
       {"collision_slices", m.collision_slices},
       {"services", m.services},
+      {"time_to_50pct_utility", seconds_or_null(m.time_to_50pct_utility)},
+      {"time_to_90pct_utility", seconds_or_null(m.time_to_90pct_utility)},
+      {"mean_uavs_per_target", m.mean_uavs_per_target},
+      {"contract_net", counts(m.contract_net)},
       {"contacts_dropped", m.contacts_dropped},
       {"knowledge_evicted", m.knowledge_evicted},
       {"trajectory_frames", m.trajectory_frames},

@@ -27,6 +27,12 @@ struct Metrics {
   double utility_total = 0;
   std::uint64_t collisions = 0, collision_slices = 0;
   std::uint64_t services = 0;
+  // The paper's goal is "to maximize the accumulated utility value within as short a time as
+  // possible": when half and nine tenths of all targets' initial value had been consumed
+  // (< 0: never).
+  double time_to_50pct_utility = -1, time_to_90pct_utility = -1;
+  double mean_uavs_per_target = 0;  // distinct UAVs that consumed a target, over those consumed
+  Counts contract_net;              // calls, bids, awards, declines, reassignments, ...
   std::uint64_t contacts_dropped = 0, knowledge_evicted = 0;
   std::uint64_t trajectory_frames = 0;
   Counts messages_by_type;  // logical: a fan-out to several cells counts once

@@ -71,6 +71,7 @@ Params read_params(Config& c) {
   u.orbit_radius = c.get_double("uav.orbit_radius", u.orbit_radius, 1.0, kBig);
   u.hold_radius = c.get_double("uav.hold_radius", u.hold_radius, 1.0, kBig);
   u.target_timeout = c.get_double("uav.target_timeout", u.target_timeout, 1.0, kBig);
+  u.exchange_on_meeting = c.get_bool("uav.exchange_on_meeting", u.exchange_on_meeting);
 
   AreaParams& a = p.area;
   const auto size = c.get_double_array("area.size", {a.size.x, a.size.y, a.size.z}, 3, 1.0, 1e12);
@@ -157,6 +158,13 @@ Params read_params(Config& c) {
   m.award_timeout = c.get_double("team.award_timeout", m.award_timeout, 0.0, kBig);
   m.cfp_interval = c.get_double("team.cfp_interval", m.cfp_interval, 0.0, kBig);
   m.managed_timeout = c.get_double("team.managed_timeout", m.managed_timeout, 0.0, kBig);
+  m.leader_bids = c.get_bool("team.leader_bids", m.leader_bids);
+  m.award = read_enum(c, "team.award", {"distance", "queue-aware"}, m.award);
+  // At most kMaxServers: a target's consumption record names that many servers.
+  m.max_uavs_per_target = static_cast<std::uint32_t>(
+      c.get_int("team.max_uavs_per_target", m.max_uavs_per_target, 1, 8));
+  m.commitment = read_enum(c, "team.commitment", {"full", "leveled"}, m.commitment);
+  m.decommit_penalty = c.get_double("team.decommit_penalty", m.decommit_penalty, 0.0, kBig);
 
   p.output.trajectory = c.get_bool("output.trajectory", p.output.trajectory);
   p.output.trajectory_interval =

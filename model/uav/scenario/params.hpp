@@ -30,7 +30,8 @@ struct UavParams {
   double arrival_radius = 1500.0;
   double orbit_radius = 700.0;
   double hold_radius = 3000.0;
-  double target_timeout = 60.0;  // s without a sighting before an engaged target is dropped
+  double target_timeout = 60.0;      // s without a sighting before an engaged target is dropped
+  bool exchange_on_meeting = false;  // tell a newly met UAV what this one knows (3.2.2.1)
 };
 
 struct AreaParams {
@@ -94,11 +95,19 @@ struct BrokerParams {
   std::uint32_t cells_x = 1, cells_y = 1;
 };
 
+enum class Award : std::uint8_t { distance, queue_aware };
+enum class Commitment : std::uint8_t { full, leveled };
+
 struct TeamParams {
   double bid_window = 6.0;
   double award_timeout = 8.0;
   double cfp_interval = 10.0;
   double managed_timeout = 300.0;
+  bool leader_bids = false;
+  Award award = Award::queue_aware;
+  std::uint32_t max_uavs_per_target = 1;
+  Commitment commitment = Commitment::full;
+  double decommit_penalty = 30.0;  // s of cost a change of assignment must gain
 };
 
 struct OutputParams {

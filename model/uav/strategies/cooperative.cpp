@@ -1,7 +1,9 @@
 // Strategy dispatch, what all strategies share, and the self-interested strategy.
 #include "uav/strategies/cooperative.hpp"
 
+#include <algorithm>
 #include <array>
+#include <utility>
 
 #include "uav/common/counters.hpp"
 #include "uav/common/value.hpp"
@@ -55,7 +57,71 @@ bool consuming(const UavCtx& u) {
   return k != nullptr && k->live() && u.distance_to(*k) <= u.sc.p.targets.consume_radius;
 }
 
+namespace {
+
+// A neighbour's knowledge, heard a radio latency after it was sent. Self-interested UAVs take
+// nothing from it: they choose among what their radar sees, whatever others know.
+void on_exchange(UavCtx& u, const RadioPayload& p) {
+  if (u.sc.p.uav.strategy == Strategy::self_interested) return;
+  const double when = u.now() - kRadioLatencySlices * u.sc.dt();
+  for (std::uint8_t i = 0; i < p.count; ++i)
+    u.st.known.observe(p.items[i].id, p.items[i], when, u.st.engaged);
+  if (u.sc.p.uav.strategy == Strategy::sharing)
+    sharing_on_exchange(u, p);
+  else
+    team_on_exchange(u, p);
+}
+
+std::int64_t claimant(const UavCtx& u, const KnownTarget& k) {
+  switch (u.sc.p.uav.strategy) {
+    case Strategy::sharing:
+      return sharing_claimant(u, k);
+    case Strategy::team:
+      return team_claimant(u, k);
+    default:
+      return -1;
+  }
+}
+
+// Section 3.2.2.1: "If a new neighboring UAV is detected, the UAV might exchange some
+// information with the new neighboring UAV." What it tells: the targets it knows, those someone
+// claims first, then the others with value left, then the emptied ones (so the neighbour does
+// not fly to them), each group by id, as many as one radio message holds.
+void exchange_with_new_neighbours(UavCtx& u) {
+  Neighbours& nb = u.st.neighbours;
+  if (nb.met_count == 0) return;
+  std::array<std::pair<int, std::uint32_t>, kMaxKnown> order;
+  std::size_t n = 0;
+  for (std::uint32_t i = 0; i < u.st.known.count; ++i) {
+    const KnownTarget& k = u.st.known.items[i];
+    const int rank = !k.live() ? 2 : claimant(u, k) >= 0 ? 0 : 1;
+    order[n++] = {rank, i};
+  }
+  std::sort(order.begin(), order.begin() + n, [&](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first < b.first
+                              : u.st.known.items[a.second].id < u.st.known.items[b.second].id;
+  });
+  RadioPayload p;
+  p.kind = RadioKind::exchange;
+  for (std::size_t i = 0; i < n && p.count < kMaxRadioItems; ++i) {
+    const KnownTarget& k = u.st.known.items[order[i].second];
+    const std::int64_t c = claimant(u, k);
+    p.items[p.count++] = info_of(k, u.now(), c >= 0 ? static_cast<float>(c) : -1.0f);
+  }
+  for (std::uint8_t m = 0; m < nb.met_count && p.count > 0; ++m) {
+    p.dest = nb.met[m];
+    u.radio(p);
+  }
+  nb.met_count = 0;
+}
+
+}  // namespace
+
 void coop_on_radio(UavCtx& u, const RadioPayload& p) {
+  if (p.kind == RadioKind::exchange) {
+    on_exchange(u, p);
+    return;
+  }
   switch (u.sc.p.uav.strategy) {
     case Strategy::self_interested:
       break;  // deaf by design
@@ -80,6 +146,7 @@ void coop_decide(UavCtx& u) {
       team_decide(u);
       break;
   }
+  if (u.sc.p.uav.exchange_on_meeting) exchange_with_new_neighbours(u);
   for (std::uint32_t i = 0; i < u.st.known.count; ++i)
     u.st.known.items[i].clear(KnownTarget::kFresh);
 }

@@ -18,6 +18,14 @@ void sharing_on_radio(UavCtx& u, const RadioPayload& p);
 void sharing_decide(UavCtx& u);
 void team_on_radio(UavCtx& u, const RadioPayload& p);
 void team_decide(UavCtx& u);
+// uav.exchange_on_meeting: what a strategy makes of a neighbour's knowledge, and whom it names
+// as a known target's claimant (-1: no one).
+void sharing_on_exchange(UavCtx& u, const RadioPayload& p);
+std::int64_t sharing_claimant(const UavCtx& u, const KnownTarget& k);
+void team_on_exchange(UavCtx& u, const RadioPayload& p);
+std::int64_t team_claimant(const UavCtx& u, const KnownTarget& k);
+// The team strategy when the UAV leaves the mission: give back what it holds for others.
+void team_leave(UavCtx& u);
 
 // Shared by the strategies: true when the engaged target is done (emptied or lost), in which
 // case the engagement is cleared and the service recorded.

@@ -113,3 +113,30 @@ void sharing_decide(UavCtx& u) {
 }
 
 }  // namespace uavwarp::uav
+
+namespace uavwarp::uav {
+
+std::int64_t sharing_claimant(const UavCtx& u, const KnownTarget& k) {
+  if (k.has(KnownTarget::kMine)) return u.self;
+  if (k.has(KnownTarget::kPurged)) return k.other;
+  return -1;
+}
+
+// Claims learnt on meeting: a target claimed by the other is purged here; one both claim stays
+// with the lower id (the paper's rule, applied the same way on both sides of the meeting).
+void sharing_on_exchange(UavCtx& u, const RadioPayload& p) {
+  for (std::uint8_t i = 0; i < p.count; ++i) {
+    const TargetInfo& t = p.items[i];
+    if (t.cost < 0) continue;
+    const auto claimant = static_cast<std::uint32_t>(t.cost);
+    KnownTarget* k = u.st.known.find(t.id);
+    if (claimant == u.self || k == nullptr || !k->live()) continue;
+    if (k->has(KnownTarget::kMine)) {
+      if (claimant < u.self) drop_claim(*k, claimant);
+    } else if (!k->has(KnownTarget::kPurged)) {
+      drop_claim(*k, claimant);
+    }
+  }
+}
+
+}  // namespace uavwarp::uav
