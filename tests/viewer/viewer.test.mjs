@@ -226,6 +226,9 @@ test('the kernel profile renders a row for each LP, with the CSV totals', async 
   await page.click('#tabs button[data-tab="mission"]');
   await page.waitForSelector('#chart-utility canvas');
   assert.ok(await page.$('#messages .bar-row[data-type="tick"]'));
+  // small.toml runs the team strategy: its Contract Net counts are shown with the messages.
+  assert.ok(await page.$('#messages .bar-row[data-type="contract net: awards"]'));
+  assert.match(await page.textContent('#summary-cards'), /90% utility at/);
   await page.screenshot({ path: path.join(ARTIFACTS, 'mission.png'), fullPage: true });
   await page.click('#tabs button[data-tab="info"]');
   const cfgText = await page.textContent('#config-table');

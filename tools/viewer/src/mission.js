@@ -10,6 +10,9 @@ export function renderMission(summary, utility) {
     ['UAVs', summary.uavs], ['targets', summary.targets], ['targets emptied', summary.targets_emptied],
     ['utility', num(summary.utility_total)], ['collisions', summary.collisions],
     ['mission end (s)', num(m.mission_end_seconds ?? '—')],
+    ['50% utility at (s)', num(m.time_to_50pct_utility ?? '—')],
+    ['90% utility at (s)', num(m.time_to_90pct_utility ?? '—')],
+    ['UAVs per target', num(m.mean_uavs_per_target ?? '—')],
   ]);
   const chartU = document.getElementById('chart-utility');
   const chartT = document.getElementById('chart-targets');
@@ -34,5 +37,7 @@ export function renderMission(summary, utility) {
   }
   const counts = { ...(summary.messages_by_type ?? {}) };
   for (const [k, v] of Object.entries(m.radio_messages_by_kind ?? {})) counts[`radio: ${k}`] = v;
+  // The team strategy's Contract Net: calls, bids, awards, declines, reassignments, ...
+  for (const [k, v] of Object.entries(m.contract_net ?? {})) counts[`contract net: ${k}`] = v;
   bars(document.getElementById('messages'), counts);
 }
