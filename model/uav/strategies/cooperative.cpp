@@ -63,9 +63,19 @@ namespace {
 // nothing from it: they choose among what their radar sees, whatever others know.
 void on_exchange(UavCtx& u, const RadioPayload& p) {
   if (u.sc.p.uav.strategy == Strategy::self_interested) return;
+  // The item says when it was heard, not when it was seen: it may only add a target or report
+  // one emptied. Had it refreshed what this UAV knows, a stale sighting extrapolated by its
+  // velocity would pass for a fresh one, and a UAV chase a mobile target that is not there
+  // (team on the paper scenario: ASC 352 -> 483 s, missions up to 6,000 s longer).
   const double when = u.now() - kRadioLatencySlices * u.sc.dt();
-  for (std::uint8_t i = 0; i < p.count; ++i)
-    u.st.known.observe(p.items[i].id, p.items[i], when, u.st.engaged);
+  for (std::uint8_t i = 0; i < p.count; ++i) {
+    const TargetInfo& it = p.items[i];
+    if (KnownTarget* k = u.st.known.find(it.id)) {
+      if (!(it.value > 0)) k->set(KnownTarget::kEmptied);
+    } else {
+      u.st.known.observe(it.id, it, when, u.st.engaged);
+    }
+  }
   if (u.sc.p.uav.strategy == Strategy::sharing)
     sharing_on_exchange(u, p);
   else
@@ -94,6 +104,8 @@ void exchange_with_new_neighbours(UavCtx& u) {
   std::size_t n = 0;
   for (std::uint32_t i = 0; i < u.st.known.count; ++i) {
     const KnownTarget& k = u.st.known.items[i];
+    // Only what is still worth knowing: a live target seen lately, or an emptied one.
+    if (k.live() && u.now() - k.seen > u.sc.p.uav.target_timeout) continue;
     const int rank = !k.live() ? 2 : claimant(u, k) >= 0 ? 0 : 1;
     order[n++] = {rank, i};
   }

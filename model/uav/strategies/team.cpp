@@ -724,13 +724,13 @@ void team_on_exchange(UavCtx& u, const RadioPayload& p) {
   }
 }
 
-// What this UAV tells a UAV it meets that it claims: its own targets (itself), the targets
-// reserved by a team (their leader), the targets it serves for a team (that leader).
+// What this UAV tells a UAV it meets that it claims: first-hand claims only, the targets it
+// holds or leads (itself). Passing on other teams' reservations would renew them at every
+// meeting, so that a lost leader's targets could stay reserved for ever.
 std::int64_t team_claimant(const UavCtx& u, const KnownTarget& k) {
   const TeamState& t = u.st.team;
-  if (const int h = held_index(t, k.id); h >= 0) return t.held_leader[static_cast<std::size_t>(h)];
-  if (contains(t.pending, t.pending_count, k.id) || assigned(t, k.id)) return u.self;
-  if (managed_by_other(u, k)) return k.other;
+  if (held_index(t, k.id) >= 0 || contains(t.pending, t.pending_count, k.id) || assigned(t, k.id))
+    return u.self;
   return -1;
 }
 
