@@ -113,6 +113,15 @@ void bump_actor(ActorBase* a, ActorId id) {
   if constexpr (std::is_same_v<A, UavActor>) {
     actor->state.contacts_dropped += 11 * id + 1;
     actor->state.known.evicted += 13 * id + 2;
+    auto& c = actor->state.team.counts;
+    const auto k = static_cast<std::uint32_t>(id);
+    c.calls += k + 1;
+    c.bids += 2 * k + 1;
+    c.awards += 3 * k + 1;
+    c.declines += 4 * k + 1;
+    c.reassignments += 5 * k + 1;
+    c.decommits += 6 * k + 1;
+    c.secessions += 7 * k + 1;
   }
 }
 
@@ -289,6 +298,7 @@ TEST(UavRanks, EveryCounterTheMetricsReadTravelsInTheShare) {
   EXPECT_NE(want.messages_by_type, a.model->metrics().messages_by_type);
   EXPECT_NE(want.radio_messages_by_kind, a.model->metrics().radio_messages_by_kind);
   EXPECT_NE(want.kernel_messages_by_type, a.model->metrics().kernel_messages_by_type);
+  EXPECT_NE(want.contract_net, a.model->metrics().contract_net);
 
   // The same changes, made in two halves built apart, reach rank 0 through their shares.
   Halves h = split(*a.model, true);

@@ -33,6 +33,13 @@ void ActorTotals::add(const ActorTotals& o) {
   for (std::size_t i = 0; i < radio.size(); ++i) radio[i] += o.radio[i];
   contacts_dropped += o.contacts_dropped;
   knowledge_evicted += o.knowledge_evicted;
+  calls += o.calls;
+  bids += o.bids;
+  awards += o.awards;
+  declines += o.declines;
+  reassignments += o.reassignments;
+  decommits += o.decommits;
+  secessions += o.secessions;
 }
 
 std::vector<std::byte> ActorTotals::to_bytes() const {

@@ -24,6 +24,9 @@ struct ActorTotals {
   std::array<std::uint64_t, static_cast<std::size_t>(RadioKind::kinds)> radio{};
   // Summed over the UAVs.
   std::uint64_t contacts_dropped = 0, knowledge_evicted = 0;
+  // The Contract Net's counters (TeamCounters), summed over the UAVs.
+  std::uint64_t calls = 0, bids = 0, awards = 0, declines = 0, reassignments = 0, decommits = 0,
+                secessions = 0;
 
   // One actor's counters (its id, what it sent).
   void add(ActorId id, const SendCounters& sent);
