@@ -200,8 +200,10 @@ TEST_F(CliTest, VersionIsTheProjects) {
                                                 std::to_string(uavwarp::kVersionPatch));
 }
 
-// Copies started by an MPI launcher would each run the whole simulation into the same files:
-// every rank refuses before it reads or creates anything.
+// Runs across processes themselves: tests/mpi (under a real mpirun). Here, copies that an MPI
+// launcher's environment says are several processes, where MPI (a singleton) sees one, or a
+// subcommand that runs in one process: every copy refuses before it reads or creates anything.
+// A build without MPI refuses every subcommand.
 TEST_F(CliTest, CopiesStartedByAnMpiLauncherAreRefused) {
   for (const char* env :
        {"OMPI_COMM_WORLD_SIZE=2 OMPI_COMM_WORLD_RANK=1", "PMI_SIZE=3 PMI_RANK=0"}) {
@@ -210,9 +212,19 @@ TEST_F(CliTest, CopiesStartedByAnMpiLauncherAreRefused) {
       append_word(cmd, UAVWARP_BIN);
       const Result r = uwcli::run_command(
           cmd, {sub, p("tiny.toml"), "--out", p("outdir"), "--stats-json", p("stats.json")}, dir_);
-      EXPECT_EQ(r.code, 3) << env << " " << sub << ": " << r.err;
-      EXPECT_NE(r.err.find("uavwarp: error: started as rank"), std::string::npos) << r.err;
-      EXPECT_NE(r.err.find("by an MPI launcher"), std::string::npos) << r.err;
+      const bool run_cmd = std::string_view(sub) == "run";
+      if (uavwarp::kHaveMpi && !run_cmd) {
+        EXPECT_EQ(r.code, 2) << env << " " << sub << ": " << r.err;
+        EXPECT_NE(r.err.find("under an MPI launcher only 'uavwarp run CONFIG ...' is available"),
+                  std::string::npos)
+            << r.err;
+      } else {
+        EXPECT_EQ(r.code, 3) << env << " " << sub << ": " << r.err;
+        EXPECT_NE(r.err.find("uavwarp: error: started as rank"), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find(uavwarp::kHaveMpi ? "but MPI sees 1 process" : "by an MPI launcher"),
+                  std::string::npos)
+            << r.err;
+      }
       EXPECT_EQ(r.out, "");
       EXPECT_FALSE(fs::exists(path("outdir")));
       EXPECT_FALSE(fs::exists(path("stats.json")));

@@ -277,7 +277,7 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   if (g_ranks != nullptr) {
     check_same_everywhere(*g_ranks, c);
     if (c.options.mode != uavwarp::Mode::optimistic) {  // before any output exists
-      g_failed_everywhere = true;  // every process has the same mode
+      g_failed_everywhere = true;                       // every process has the same mode
       throw RunError("a run across " + std::to_string(g_ranks->size()) +
                      " processes needs optimistic mode ('" +
                      std::string(uavwarp::to_string(c.options.mode)) +
@@ -402,18 +402,24 @@ int across_processes(const uavwarp::mpi::Launch& l, int argc, char** argv,
                      std::span<const uavwarp::ModelFactory> models,
                      std::span<const uavwarp::Subcommand> extra) {
 #if UAVWARP_HAVE_MPI
-  if (argc < 2 || std::string_view(argv[1]) != "run") {
-    if (l.rank == 0)
-      fail(2,
-           "under an MPI launcher only 'uavwarp run CONFIG ...' is available (the other "
-           "subcommands run in one process: start them without mpirun)");
-    return 2;
-  }
+  if (argc < 2 || std::string_view(argv[1]) != "run")
+    return fail(2,
+                "under an MPI launcher only 'uavwarp run CONFIG ...' is available (the other "
+                "subcommands run in one process: start them without mpirun)");
   std::optional<uavwarp::mpi::Session> session;
   try {
     session.emplace(argc, argv);
   } catch (const std::exception& e) {
     return fail(3, e.what());
+  }
+  if (const unsigned n = session->interconnect().size(); n != static_cast<unsigned>(l.size)) {
+    const std::string msg = "started as rank " + std::to_string(l.rank) + " of " +
+                            std::to_string(l.size) + " by an MPI launcher, but MPI sees " +
+                            std::to_string(n) +
+                            " process(es): start it with the mpirun of the MPI it was built with";
+    fail(3, msg.c_str());
+    if (n > 1) session->interconnect().abort(3);
+    return 3;
   }
   g_ranks = &session->interconnect();
   const int status = one_process(argc, argv, models, extra);
