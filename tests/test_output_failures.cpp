@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -478,6 +479,76 @@ TEST(OutputFailureReport, SweepTableFailureExitsOneAndLeavesNoPartialTable) {
   EXPECT_FALSE(fs::exists(root / "o" / "runs.csv"));
   for (const auto& [name, text] : files_of(root / "o"))
     EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
+}
+
+// Rows of a sweep's runs.csv without the wall-time column (the only one that differs between two
+// runs of the same sweep), sorted.
+std::vector<std::string> runs_rows(const fs::path& csv) {
+  std::ifstream in(csv);
+  std::string line, header;
+  std::getline(in, header);
+  std::size_t wall = 0;
+  {
+    std::stringstream h(header);
+    std::string col;
+    for (std::size_t i = 0; std::getline(h, col, ','); ++i)
+      if (col == "wall_seconds") wall = i;
+  }
+  std::vector<std::string> rows;
+  while (std::getline(in, line)) {
+    std::stringstream l(line);
+    std::string col, kept;
+    for (std::size_t i = 0; std::getline(l, col, ','); ++i)
+      if (i != wall) kept += col + ",";
+    rows.push_back(kept);
+  }
+  std::sort(rows.begin(), rows.end());
+  return rows;
+}
+
+TEST(SweepShards, TheShardsOfASweepRunEveryPointOnceAndGiveTheWholeSweepsRows) {
+  const TempDir tmp;
+  const fs::path& root = tmp.path;
+  std::ofstream(root / "sweep.toml")
+      << "[sweep]\nconfig = \"" << kSmall << "\"\nseeds = 1\njobs = 1\nout = \""
+      << (root / "all").string()
+      << "\"\n[grid]\n\"uav.count\" = [2, 3, 4]\n[set]\n"
+         "\"run.end_time\" = 20.0\n";
+  const std::string sweep = (root / "sweep.toml").string();
+  ASSERT_EQ(run_child({"sweep", sweep, "--quiet"}).code, 0);
+  const Child one =
+      run_child({"sweep", sweep, "--quiet", "--shard", "1/2", "--out", (root / "s1").string()});
+  const Child two =
+      run_child({"sweep", sweep, "--quiet", "--shard", "2/2", "--out", (root / "s2").string()});
+  ASSERT_EQ(one.code, 0) << one.err;
+  ASSERT_EQ(two.code, 0) << two.err;
+  const auto all = runs_rows(root / "all" / "runs.csv");
+  auto s1 = runs_rows(root / "s1" / "runs.csv"), s2 = runs_rows(root / "s2" / "runs.csv");
+  // Points 0 and 2 in the first shard, point 1 in the second: every run row exactly once. (Twin
+  // rows: each shard runs the twins its points need, which here are all different.)
+  std::vector<std::string> runs_of_shards, runs_of_all;
+  for (const auto* rows : {&s1, &s2})
+    for (const auto& r : *rows)
+      if (r.rfind("run,", 0) == 0) runs_of_shards.push_back(r);
+  for (const auto& r : all)
+    if (r.rfind("run,", 0) == 0) runs_of_all.push_back(r);
+  std::sort(runs_of_shards.begin(), runs_of_shards.end());
+  EXPECT_EQ(runs_of_all.size(), 3u);
+  EXPECT_EQ(runs_of_shards, runs_of_all);
+  EXPECT_EQ(std::count_if(s1.begin(), s1.end(),
+                          [](const std::string& r) { return r.rfind("run,", 0) == 0; }),
+            2);
+  for (const char* bad : {"3/2", "0/2", "1/0", "x", "1/2/3"}) {
+    const Child r =
+        run_child({"sweep", sweep, "--quiet", "--shard", bad, "--out", (root / "bad").string()});
+    EXPECT_EQ(r.code, 2) << bad;
+    EXPECT_NE(r.err.find("--shard expects I/N"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(root / "bad"));
+  }
+  const Child empty =
+      run_child({"sweep", sweep, "--quiet", "--shard", "4/5", "--out", (root / "bad").string()});
+  EXPECT_EQ(empty.code, 2);
+  EXPECT_NE(empty.err.find("the grid has only 3 point(s)"), std::string::npos) << empty.err;
 }
 
 // ---- the writers themselves ----------------------------------------------------------------

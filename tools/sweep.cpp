@@ -302,6 +302,9 @@ struct Args {
   int jobs = -1;
   std::string out;
   bool quiet = false;
+  // --shard I/N: this process runs grid points I-1, I-1+N, ... (all their seeds), so that N
+  // array jobs of a cluster scheduler share one sweep.
+  unsigned shard = 1, shards = 1;
 };
 
 // argv[0] is "sweep". Nothing after --help.
@@ -318,8 +321,22 @@ std::optional<Args> parse(int argc, char** argv) {
       ->check(CLI::Range(0, 4096));
   app.add_option("--out", a.out, "output directory (sweep.out)")->type_name("DIR");
   app.add_flag("--quiet", a.quiet, "no progress line and no summary");
+  std::string shard;
+  app.add_option("--shard", shard,
+                 "run only every N-th grid point from the I-th (all its seeds): one of N array "
+                 "jobs; each writes its own --out")
+      ->type_name("I/N");
   if (uwcli::parse(app, argc, argv)) return std::nullopt;
   if (app.count("--out") != 0) uwcli::require_path(a.out, "--out", app);
+  if (app.count("--shard") != 0) {
+    unsigned i = 0, n = 0;
+    char tail = 0;
+    if (std::sscanf(shard.c_str(), "%u/%u%c", &i, &n, &tail) != 2 || n == 0 || i == 0 || i > n)
+      throw UsageError("--shard expects I/N with 1 <= I <= N (e.g. --shard 3/8), got '" + shard +
+                       "'" + uwcli::see_help(app));
+    a.shard = i;
+    a.shards = n;
+  }
   return a;
 }
 
@@ -340,6 +357,16 @@ int sweep(const Args& a) {
         next.push_back(std::move(q));
       }
     points = std::move(next);
+  }
+  if (a.shards > 1) {
+    const std::size_t all = points.size();
+    std::vector<std::vector<std::pair<std::string, std::string>>> mine;
+    for (std::size_t p = a.shard - 1; p < all; p += a.shards) mine.push_back(std::move(points[p]));
+    points = std::move(mine);
+    if (points.empty())
+      throw UsageError("--shard " + std::to_string(a.shard) + "/" + std::to_string(a.shards) +
+                       ": the grid has only " + std::to_string(all) +
+                       " point(s), so this shard would run nothing");
   }
   std::vector<std::vector<std::pair<std::string, std::string>>> twin_keys;
   std::vector<std::size_t> twin_of(points.size());

@@ -493,6 +493,8 @@ class Worker final : public Engine {
   // format), the last message taken in, the table that matches anti-messages to positives from
   // other processes, and the traffic.
   bool multi_ = false;
+  unsigned drains_ = 0;
+  static constexpr unsigned kProbeMask = 3;  // a busy worker probes every 4th drain
   bool send_recorded_ = false;  // the positive being routed is in its LP's send records
   struct ToProcess {
     std::vector<std::byte> bytes;
