@@ -10,6 +10,7 @@ add_library(uavwarp_kernel
   src/sequential.cpp
   src/lockstep.cpp
   src/optimistic.cpp
+  src/comm/launch.cpp
 )
 add_library(uavwarp::kernel ALIAS uavwarp_kernel)
 set_target_properties(uavwarp_kernel PROPERTIES EXPORT_NAME kernel OUTPUT_NAME uavwarp_kernel)

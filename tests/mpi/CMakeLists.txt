@@ -18,7 +18,12 @@ set(PHOLD_SHORT --set run.end_time=40 --set phold.actors=1024)
 # Open MPI's allocations live to the end of the process (LeakSanitizer would report them).
 set(MPI_ENV "ASAN_OPTIONS=detect_leaks=0")
 
+# Under ASan (about ten times slower) a subset: one of each kind.
+set(ASAN_SUBSET phold.R2T2K16 phold.R3T1K12 phold.lookahead0 small.team)
 function(mpi_test name ranks threads)
+  if(UAVWARP_SANITIZE STREQUAL "address" AND NOT name IN_LIST ASAN_SUBSET)
+    return()
+  endif()
   add_test(NAME mpi.${name} COMMAND ${SAME} $<TARGET_FILE:uavwarp> ${ARGN})
   math(EXPR cpus "${ranks} * ${threads}")
   set_tests_properties(mpi.${name} PROPERTIES TIMEOUT 600 PROCESSORS ${cpus}
@@ -46,9 +51,18 @@ foreach(s self-interested sharing team)
   mpi_test(small.${s}.R3 3 1 ${SMALL} 3 1 12 --set "uav.strategy=\"${s}\"" --set kernel.window=0
            --seed 3)
 endforeach()
-mpi_test(small.window 3 1 ${SMALL} 3 1 12)
-set_tests_properties(mpi.small.window PROPERTIES ENVIRONMENT "${MPI_ENV};UAVWARP_EXPECT_ROLLBACKS=0")
+if(NOT UAVWARP_SANITIZE STREQUAL "address")
+  mpi_test(small.window 3 1 ${SMALL} 3 1 12)
+  set_tests_properties(mpi.small.window PROPERTIES ENVIRONMENT
+                       "${MPI_ENV};UAVWARP_EXPECT_ROLLBACKS=0")
+endif()
 
 add_test(NAME mpi.faults COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh $<TARGET_FILE:uavwarp> ${PHOLD})
 set_tests_properties(mpi.faults PROPERTIES TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${MPI_ENV}"
                      LABELS mpi)
+
+# Two ranks in two network namespaces joined by a veth pair, over TCP (skipped without root).
+add_test(NAME mpi.veth COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/veth.sh $<TARGET_FILE:uavwarp> ${PHOLD}
+         ${PHOLD_SHORT})
+set_tests_properties(mpi.veth PROPERTIES TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${MPI_ENV}"
+                     SKIP_RETURN_CODE 77 LABELS mpi RUN_SERIAL TRUE)
