@@ -34,7 +34,7 @@ class Interconnect {
   // sums[i] are added over the processes, mins[i] take the smallest.
   struct Reduction {
     std::uint64_t sums[2] = {0, 0};
-    double mins[1] = {0};
+    double mins[2] = {0, 0};
   };
   virtual void start_reduction(const Reduction& mine) = 0;
   // True once the reduction started last has completed everywhere; its result is then in `out`.

@@ -106,7 +106,7 @@ class MpiInterconnect final : public Interconnect {
   void start_reduction(const Reduction& mine) override {
     in_ = mine;
     MPI_Iallreduce(in_.sums, out_.sums, 2, MPI_UINT64_T, MPI_SUM, gvt_, &reqs_[0]);
-    MPI_Iallreduce(in_.mins, out_.mins, 1, MPI_DOUBLE, MPI_MIN, gvt_, &reqs_[1]);
+    MPI_Iallreduce(in_.mins, out_.mins, 2, MPI_DOUBLE, MPI_MIN, gvt_, &reqs_[1]);
   }
   bool test_reduction(Reduction& out) override {
     int done = 0;

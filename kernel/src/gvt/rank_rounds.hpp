@@ -15,6 +15,7 @@
 #include <optional>
 
 #include "gvt/gvt_rounds.hpp"
+#include "time_limits.hpp"
 #include "uavwarp/interconnect.hpp"
 
 namespace uavwarp::detail {
@@ -28,17 +29,23 @@ class RankRounds {
 
   // Advances the reduction of the round after the last completed one; returns it when it has
   // completed (the caller publishes it), nullopt otherwise or when another worker is driving.
-  std::optional<Completed> poll(GvtRounds& rounds, Interconnect& ic) {
+  // hint(): the earliest of this process's workers' hints (where they are), which the reduction
+  // carries too: the slowest worker of the whole run, for the adaptive lead (slowest()).
+  template <class Hint>
+  std::optional<Completed> poll(GvtRounds& rounds, Interconnect& ic, Hint&& hint) {
     if (busy_.test_and_set(std::memory_order_acquire)) return std::nullopt;
-    std::optional<Completed> c = step(rounds, ic);
+    std::optional<Completed> c = step(rounds, ic, hint);
     busy_.clear(std::memory_order_release);
     return c;
   }
 
   std::uint64_t reductions() const { return reductions_.load(std::memory_order_relaxed); }
+  // The slowest worker's hint over every process, as of the latest reduction.
+  double slowest() const { return slowest_.load(std::memory_order_relaxed); }
 
  private:
-  std::optional<Completed> step(GvtRounds& rounds, Interconnect& ic) {
+  template <class Hint>
+  std::optional<Completed> step(GvtRounds& rounds, Interconnect& ic, Hint& hint) {
     const std::uint64_t r = rounds.done() + 1;
     if (!reducing_) {
       if (rounds.started() < r) return std::nullopt;
@@ -48,6 +55,7 @@ class RankRounds {
       mine.sums[0] = p->sent;
       mine.sums[1] = p->received;
       mine.mins[0] = p->min;
+      mine.mins[1] = hint();
       ic.start_reduction(mine);
       reducing_ = true;
       reductions_.fetch_add(1, std::memory_order_relaxed);
@@ -56,6 +64,7 @@ class RankRounds {
     Interconnect::Reduction all;
     if (!ic.test_reduction(all)) return std::nullopt;
     reducing_ = false;
+    slowest_.store(all.mins[1], std::memory_order_relaxed);
     if (all.sums[0] != all.sums[1]) return std::nullopt;  // in transit: the next poll asks again
     return Completed{r, all.mins[0]};
   }
@@ -63,6 +72,7 @@ class RankRounds {
   std::atomic_flag busy_;
   bool reducing_ = false;  // under busy_
   std::atomic<std::uint64_t> reductions_{0};
+  std::atomic<double> slowest_{kInf};  // unknown before the first reduction: no bound
 };
 
 }  // namespace uavwarp::detail

@@ -17,8 +17,10 @@ inline void free_shadows(Lp& lp, Index end, EventPool& pool) {
     if (is_shadow(lp.sent[i])) pool.release(sent_event(lp.sent[i]));
 }
 
-// shadows: the run spans processes, so some send records hold copies to free.
-inline void free_committed(Lp& lp, EventPool& pool, bool shadows = false) {
+// shadows: the run spans processes, so some send records hold copies to free; before_release
+// sees each event before it is freed (the table of positives from other processes forgets them).
+template <class BeforeRelease>
+void free_committed(Lp& lp, EventPool& pool, bool shadows, BeforeRelease&& before_release) {
   const Index begin = lp.processed.begin();
   const Index end = lp.processed.end();
   const Index ci = lp.commit_idx;
@@ -37,7 +39,10 @@ inline void free_committed(Lp& lp, EventPool& pool, bool shadows = false) {
   // Read before the release: a released block may at once be reused by the worker that owns it.
   lp.freed_key = lp.processed[keep - 1].ev->key_;
   const ProcessedEntry* const pe = lp.processed.at_ptr(begin);
-  for (Index j = 0, n = keep - begin; j < n; ++j) pool.release(pe[j].ev);
+  for (Index j = 0, n = keep - begin; j < n; ++j) {
+    before_release(pe[j].ev);
+    pool.release(pe[j].ev);
+  }
   if (keep < end) {
     const ProcessedEntry& k = lp.processed[keep];
     if (shadows) free_shadows(lp, k.sent_begin, pool);
@@ -49,6 +54,10 @@ inline void free_committed(Lp& lp, EventPool& pool, bool shadows = false) {
     lp.state_bytes.drop_front(lp.state_bytes.end());
   }
   lp.processed.drop_front(keep);
+}
+
+inline void free_committed(Lp& lp, EventPool& pool, bool shadows = false) {
+  free_committed(lp, pool, shadows, [](const Event*) {});
 }
 
 // The square-root rule of Lin et al.: χ ≈ sqrt(2 · events per rolled-back event), with the

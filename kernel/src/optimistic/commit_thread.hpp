@@ -71,7 +71,7 @@ class CommitThread {
         }
         progress_.maybe_print(sh_.rounds.gvt(), c, p);
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(ic_ != nullptr ? 1 : 2));
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
   }
 

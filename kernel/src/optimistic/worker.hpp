@@ -68,7 +68,7 @@ class Worker final : public Engine {
     const auto& o = setup_.options;
     end_ = o.end_time;
     window_ = o.window;
-    adaptive_ = o.adaptive_window && sh.setup.threads > 1;
+    adaptive_ = o.adaptive_window && sh.setup.threads * sh.setup.ranks > 1;
     adaptive_chi_ = o.checkpoint_interval == 0;
     gvt_interval_ = std::max(1u, o.gvt_interval);
     lookahead_ = std::max(0.0, setup_.model.lookahead());
@@ -296,6 +296,10 @@ class Worker final : public Engine {
     publish_hint(heap_.empty() ? kInf : heap_.top_time());
     double m = kInf;
     for (const auto& s : sh_.slots) m = std::min(m, s.lvt_hint.load(std::memory_order_relaxed));
+    local_slowest_ = m;
+    // Across processes the other ranks' hints come with each GVT round (rank_rounds.hpp): older
+    // than this rank's, so never above where the slowest worker now is.
+    if (multi_) m = std::min(m, sh_.rank_rounds.slowest());
     slowest_ = m;
   }
 
@@ -304,7 +308,8 @@ class Worker final : public Engine {
   // time-stepped model the workers spend most of a slice at its time, and 78% of the rounds of
   // large.toml to 400 s at 2 threads found GVT where it was, each costing the busy worker a cut
   // and a fossil collection.
-  bool round_could_advance() const { return !adaptive_ || slowest_ > gvt_; }
+  // Across processes: as far as this rank's workers show (the others' hints are a round old).
+  bool round_could_advance() const { return !adaptive_ || local_slowest_ > gvt_; }
 
   Event* next_event() {
     while (!heap_.empty()) {
@@ -448,7 +453,8 @@ class Worker final : public Engine {
   bool idling_ = false;
   std::chrono::steady_clock::time_point idle_since_;
   std::uint64_t idle_ns_ = 0;
-  double slowest_ = -kInf;  // slowest worker's hint
+  double slowest_ = -kInf;        // slowest worker's hint
+  double local_slowest_ = -kInf;  // of this process's workers
   std::uint64_t rolled_back_ = 0;
   unsigned hint_count_ = 0;
   double published_hint_ = -kInf;   // the value last stored in slot_.lvt_hint

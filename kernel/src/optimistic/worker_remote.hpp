@@ -48,7 +48,7 @@ inline void Worker::receive_from_processes() {
   }
 }
 
-// A positive is remembered by its id until GVT passes it or its anti-message comes; an
+// A positive is remembered by its id until it is freed (committed) or its anti-message comes; an
 // anti-message finds its positive by that id, or waits for it (counted as received: the positive
 // it waits for is still in transit, and holds GVT at or below its time).
 inline void Worker::arrive_from_process(Event* e) {

@@ -76,7 +76,11 @@ inline void Worker::gvt_step() {
 inline void Worker::try_complete(std::uint64_t r) {
   std::optional<double> claimed;
   if (multi_) {  // the round after the last completed one, once every process agrees
-    const std::optional<RankRounds::Completed> c = sh_.rank_rounds.poll(sh_.rounds, *sh_.ic);
+    const std::optional<RankRounds::Completed> c = sh_.rank_rounds.poll(sh_.rounds, *sh_.ic, [&] {
+      double m = kInf;
+      for (const auto& ws : sh_.slots) m = std::min(m, ws.lvt_hint.load(std::memory_order_relaxed));
+      return m;
+    });
     if (!c) return;
     r = c->round;
     claimed = c->gvt;
@@ -130,7 +134,6 @@ inline std::int64_t Worker::memory_in_use() const {
 // rollback can need any more: everything before the newest checkpoint at or below the commit
 // point.
 inline void Worker::fossil_collect(double g, std::uint64_t round) {
-  if (multi_) twins_.forget_below(g);  // before anything below g is freed
   Handoff h = take_spare();
   take_eager_records(g, h.records);
   const double wall = seconds_since(sh_.t0);
@@ -140,7 +143,12 @@ inline void Worker::fossil_collect(double g, std::uint64_t round) {
     if (round <= lp.collected_round) continue;  // done by the worker it came from
     lp.collected_round = round;
     commit(lp, g, round, h.records);
-    free_committed(lp, pool_, multi_);
+    if (multi_)  // a committed positive from another process leaves the table as it is freed
+      free_committed(lp, pool_, true, [&](const Event* e) {
+        if (e->flags_ & Event::kTwinned) twins_.forget(e);
+      });
+    else
+      free_committed(lp, pool_);
     if (adaptive_chi_) adapt_checkpoint_interval(lp);
     if (!setup_.options.profile_path.empty()) {
       const LpStats d{lp.stats.committed - lp.reported.committed,
