@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# Runs across processes against one process on the PHOLD reference load (configs/phold.toml):
+# Runs across processes against one process, by default on the PHOLD reference load
+# (configs/phold.toml):
 # sequential, optimistic 1 rank x 1 and x 2 threads, and R ranks x T threads under mpirun,
 # repetitions interleaved (this machine's speed drifts). Kernel wall time from stats.json.
-#   bench/mpi_phold.sh [UAVWARP] [REPS] [CONFIG] [RxT ...]   (default RxT: 2x1)
+#   bench/mpi_phold.sh [UAVWARP] [REPS] [CONFIG] [RxT ...] [-- run options, e.g. --set K=V]
+#   (default RxT: 2x1; any config, e.g. configs/large.toml -- --set run.end_time=2000)
 # Prints one row per configuration: median wall seconds, committed events/s, efficiency,
 # x sequential (median of per-repetition ratios), bytes sent between processes per committed event.
 set -euo pipefail
@@ -10,7 +12,13 @@ bin=${1:-build/uavwarp}
 reps=${2:-5}
 config=${3:-configs/phold.toml}
 shift $(($# < 3 ? $# : 3))
-layouts=("$@")
+layouts=()
+while [ $# -gt 0 ] && [ "$1" != "--" ]; do
+  layouts+=("$1")
+  shift
+done
+[ $# -gt 0 ] && shift  # the --
+extra=("$@")
 [ ${#layouts[@]} -gt 0 ] || layouts=(2x1)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -19,7 +27,7 @@ mpi=(mpirun --oversubscribe --allow-run-as-root --bind-to none)
 run_one() {  # label rep command...
   local label=$1 rep=$2
   shift 2
-  "$@" --quiet --stats-json "$work/$label.$rep.json" >/dev/null
+  "$@" ${extra[@]+"${extra[@]}"} --quiet --stats-json "$work/$label.$rep.json" >/dev/null
 }
 
 for rep in $(seq "$reps"); do

@@ -349,7 +349,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
       "[run]\nend_time = 20\nseed = 7\n"
       "[kernel]\nmode = \"optimistic\"\nthreads = 4\nlps = 16\npartition = \"round-robin\"\n"
       "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
-      "gvt_interval = 100\nbalance = false\nsafe_horizon = false\n"
+      "gvt_interval = 100\nbalance = false\nsafe_horizon = false\nwatchdog_seconds = 5\n"
       "[kernel.tuning]\nburst = 3\nbatch = 7\nflush_every = 99\nhint_every = 64\n"
       "ring_slots = 16\nspin = 10\nbarrier_spin = 20\nlead_decrease = 0.75\n"
       "lead_increase = 0.5\nlead_min = 0.5\nlead_max = 8\nbalance_rounds = 32\n"
@@ -382,6 +382,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_EQ(o.gvt_interval, 100u);
   EXPECT_FALSE(o.balance);
   EXPECT_FALSE(o.safe_horizon);
+  EXPECT_EQ(o.watchdog_seconds, 5.0);
   EXPECT_NO_THROW(c.check_unknown());
   EXPECT_EQ(c.listing().find("# default"), std::string::npos) << c.listing();
 }

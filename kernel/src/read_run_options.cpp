@@ -75,6 +75,7 @@ RunOptions read_run_options(Config& c) {
   o.memory_mb = c.get_double("kernel.memory_mb", o.memory_mb, 0.0, kInf);
   o.gvt_interval =
       static_cast<unsigned>(c.get_int("kernel.gvt_interval", o.gvt_interval, 1, 1 << 30));
+  o.watchdog_seconds = c.get_double("kernel.watchdog_seconds", o.watchdog_seconds, 0.0, 1e9);
   o.balance = c.get_bool("kernel.balance", o.balance);
   o.safe_horizon = c.get_bool("kernel.safe_horizon", o.safe_horizon);
   read_tuning(c, o.tuning);

@@ -60,4 +60,41 @@ else
     [ "$rc" -ne 0 ] || fail "killed process: mpirun exited 0"
   fi
 fi
+# A process that stops answering (SIGSTOP): the others see GVT stand still and end the run
+# after kernel.watchdog_seconds, with a non-zero exit, rather than wait forever.
+"${mpi[@]}" -np 2 "$bin" run "$config" --mode optimistic --threads 1 --quiet \
+  --set run.end_time=100000 --set kernel.watchdog_seconds=3 >"$work/stop.txt" 2>&1 &
+launcher=$!
+victim=""
+for _ in $(seq 100); do
+  victim=$(pgrep -P "$launcher" -f "uavwarp run" | tail -1)
+  [ -n "$victim" ] && break
+  sleep 0.1
+done
+if [ -z "$victim" ]; then
+  fail "stopped process: could not find the ranks of mpirun $launcher"
+  kill -9 "$launcher" 2>/dev/null
+else
+  sleep 2
+  kill -STOP "$victim"
+  start=$(date +%s)
+  for _ in $(seq 300); do
+    kill -0 "$launcher" 2>/dev/null || break
+    sleep 0.1
+  done
+  if kill -0 "$launcher" 2>/dev/null; then
+    fail "stopped process: the run was still going 30 s after rank $victim was stopped"
+    kill -CONT "$victim" 2>/dev/null
+    pkill -9 -P "$launcher"
+    kill -9 "$launcher"
+  else
+    wait "$launcher"
+    rc=$?
+    echo "stopped one process: mpirun ended after $(($(date +%s) - start)) s with exit $rc"
+    [ "$rc" -ne 0 ] || fail "stopped process: mpirun exited 0"
+    grep -q "no GVT progress for 3 s" "$work/stop.txt" || fail "stopped process: no watchdog message: $(cat "$work/stop.txt")"
+  fi
+  kill -CONT "$victim" 2>/dev/null
+  kill -9 "$victim" 2>/dev/null
+fi
 exit $status

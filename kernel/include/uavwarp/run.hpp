@@ -70,6 +70,10 @@ struct RunOptions {
   // LPs with `threads` workers; rank 0 delivers all committed output and returns the run's
   // fingerprint and statistics. Optimistic mode only. Null: this process runs everything.
   Interconnect* interconnect = nullptr;
+  // Across processes: a process that sees no GVT round complete and no output arrive for this
+  // long stops the run (another process stopped answering: stopped, swapping, a lost host);
+  // 0 = never. A run of one process has no use for it (its rounds cannot stall that way).
+  double watchdog_seconds = 60.0;
   // Every committed message, in commit order (the key order), on the one thread that delivers
   // committed output: what check_determinism (check.hpp) compares between two runs. Empty = none.
   std::function<void(const CommittedMessage&)> on_committed_message;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <thread>
@@ -59,6 +60,7 @@ class CommitThread {
           std::find(remote_final_.begin(), remote_final_.end(), false) == remote_final_.end();
       collect_pass(all_done ? kInf : -kInf);
       if (all_done && (remote_done || sh_.failed())) break;
+      if (ic_ != nullptr) watch();
       if (progress_.due()) {
         std::uint64_t c = 0, p = 0;
         for (auto& s : sh_.slots) {
@@ -73,6 +75,28 @@ class CommitThread {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
+  }
+
+  // Across processes: no completed round and no shipment for watchdog_seconds means another
+  // process has stopped answering (stopped, or its host lost): stop this one, which then ends
+  // the job (the CLI's abort), rather than wait forever.
+  void watch() {
+    const double limit = sh_.setup.options.watchdog_seconds;
+    if (limit <= 0) return;
+    const auto now = std::chrono::steady_clock::now();
+    const std::uint64_t progress = sh_.rounds.done() + shipments_;
+    if (progress != watched_progress_) {
+      watched_progress_ = progress;
+      watched_since_ = now;
+      return;
+    }
+    if (std::chrono::duration<double>(now - watched_since_).count() < limit || sh_.failed()) return;
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "no GVT progress for %.0f s (GVT %.17g): another process of the run has stopped "
+                  "answering (kernel.watchdog_seconds)",
+                  limit, sh_.rounds.gvt());
+    sh_.fail(buf);
   }
 
   // What a process ships to rank 0 after each pass: how far its output is complete, its
@@ -135,6 +159,7 @@ class CommitThread {
       latest_round_[source] = std::max(latest_round_[source], h.round);
       remote_counts_[source - locals_] = {h.committed, h.processed};
       if (h.final_pass) remote_final_[source - locals_] = true;
+      ++shipments_;
     }
   }
 
@@ -198,6 +223,8 @@ class CommitThread {
   RecordBatch shipped_records_, received_;
   std::vector<std::byte> message_;
   double shipped_bound_ = -kInf;
+  std::uint64_t shipments_ = 0, watched_progress_ = ~std::uint64_t{0};
+  std::chrono::steady_clock::time_point watched_since_;
   Progress progress_;
 };
 
