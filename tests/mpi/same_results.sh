@@ -12,11 +12,12 @@ trap 'rm -rf "$work"' EXIT
 
 "$bin" run "$config" --mode sequential --quiet --out "$work/one" --message-log "$work/one.log" "$@"
 mpirun --oversubscribe --allow-run-as-root -np "$ranks" "$bin" run "$config" --mode optimistic \
-  --threads "$threads" --lps "$lps" --quiet --out "$work/many" --message-log "$work/many.log" "$@"
+  --threads "$threads" --lps "$lps" --quiet --out "$work/many" --message-log "$work/many.log" \
+  --profile "$work/many.profile.csv" "$@"
 
-python3 - "$work" "$ranks" <<'PY'
-import json, os, sys
-work, ranks = sys.argv[1], int(sys.argv[2])
+python3 - "$work" "$ranks" "$threads" <<'PY'
+import csv, json, os, sys
+work, ranks, threads = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 one = json.load(open(f"{work}/one/stats.json"))
 many = json.load(open(f"{work}/many/stats.json"))
 fail = []
@@ -48,6 +49,13 @@ if ranks > 1:
           f"{sum(r['messages_sent'] for r in per)}")
     if os.environ.get("UAVWARP_EXPECT_ROLLBACKS", "1") == "1" and (many["rollbacks"] == 0 or crossing_antis == 0):
         fail.append("no rollback, or no anti-message between processes: the test proves nothing")
+# The profile has rows of every worker of every process, by global worker number, and of every LP.
+rows = list(csv.DictReader(open(f"{work}/many.profile.csv")))
+workers = {int(r["worker"]) for r in rows if r["kind"] == "worker"}
+if workers != set(range(ranks * many["threads"])):
+    fail.append(f"profile: worker rows {sorted(workers)}, expected 0..{ranks * many['threads'] - 1}")
+if {int(r["id"]) for r in rows if r["kind"] == "lp"} != set(range(many["lps"])):
+    fail.append("profile: not every LP has rows")
 if fail:
     print("\n".join(fail))
     sys.exit(1)
