@@ -28,73 +28,51 @@ rc=$?
   fail "different configurations: not every process said why: $(cat "$work/cfg.txt")"
 [ ! -e "$work/cfg" ] || fail "different configurations: the output directory was created"
 
-# A process killed mid-run ends the others within seconds, with a non-zero exit.
-"${mpi[@]}" -np 2 "$bin" run "$config" --mode optimistic --threads 1 --quiet \
-  --set run.end_time=100000 >"$work/kill.txt" 2>&1 &
-launcher=$!
-victim=""
-for _ in $(seq 100); do
-  victim=$(pgrep -P "$launcher" -f "uavwarp run" | tail -1)
-  [ -n "$victim" ] && break
-  sleep 0.1
-done
-if [ -z "$victim" ]; then
-  fail "killed process: could not find the ranks of mpirun $launcher"
-  kill -9 "$launcher" 2>/dev/null
-else
-  sleep 2
-  kill -9 "$victim"
-  start=$(date +%s)
-  for _ in $(seq 300); do
-    kill -0 "$launcher" 2>/dev/null || break
+# One of two processes is sent SIGNAL two seconds into a long run; the run must end on the other
+# within 30 s with a non-zero exit (and, when given, print EXPECT).
+#   stop_one WHAT SIGNAL EXPECT [run options ...]
+stop_one() {
+  local what=$1 sig=$2 expect=$3
+  shift 3
+  "${mpi[@]}" -np 2 "$bin" run "$config" --mode optimistic --threads 1 --quiet \
+    --set run.end_time=100000 "$@" >"$work/$what.txt" 2>&1 &
+  local launcher=$! victim="" start rc
+  for _ in $(seq 100); do
+    victim=$(pgrep -P "$launcher" -f "uavwarp run" | tail -1)
+    [ -n "$victim" ] && break
     sleep 0.1
   done
-  if kill -0 "$launcher" 2>/dev/null; then
-    fail "killed process: the run was still going 30 s after rank $victim was killed"
-    pkill -9 -P "$launcher"
-    kill -9 "$launcher"
-  else
-    wait "$launcher"
-    rc=$?
-    echo "killed one process: mpirun ended after $(($(date +%s) - start)) s with exit $rc"
-    [ "$rc" -ne 0 ] || fail "killed process: mpirun exited 0"
+  if [ -z "$victim" ]; then
+    fail "$what: could not find the ranks of mpirun $launcher"
+    kill -9 "$launcher" 2>/dev/null
+    return
   fi
-fi
-# A process that stops answering (SIGSTOP): the others see GVT stand still and end the run
-# after kernel.watchdog_seconds, with a non-zero exit, rather than wait forever.
-"${mpi[@]}" -np 2 "$bin" run "$config" --mode optimistic --threads 1 --quiet \
-  --set run.end_time=100000 --set kernel.watchdog_seconds=3 >"$work/stop.txt" 2>&1 &
-launcher=$!
-victim=""
-for _ in $(seq 100); do
-  victim=$(pgrep -P "$launcher" -f "uavwarp run" | tail -1)
-  [ -n "$victim" ] && break
-  sleep 0.1
-done
-if [ -z "$victim" ]; then
-  fail "stopped process: could not find the ranks of mpirun $launcher"
-  kill -9 "$launcher" 2>/dev/null
-else
   sleep 2
-  kill -STOP "$victim"
+  kill "-$sig" "$victim"
   start=$(date +%s)
   for _ in $(seq 300); do
     kill -0 "$launcher" 2>/dev/null || break
     sleep 0.1
   done
   if kill -0 "$launcher" 2>/dev/null; then
-    fail "stopped process: the run was still going 30 s after rank $victim was stopped"
-    kill -CONT "$victim" 2>/dev/null
+    fail "$what: the run was still going 30 s after rank $victim got SIG$sig"
     pkill -9 -P "$launcher"
     kill -9 "$launcher"
   else
     wait "$launcher"
     rc=$?
-    echo "stopped one process: mpirun ended after $(($(date +%s) - start)) s with exit $rc"
-    [ "$rc" -ne 0 ] || fail "stopped process: mpirun exited 0"
-    grep -q "no GVT progress for 3 s" "$work/stop.txt" || fail "stopped process: no watchdog message: $(cat "$work/stop.txt")"
+    echo "$what: mpirun ended $(($(date +%s) - start)) s after SIG$sig to one rank, exit $rc"
+    [ "$rc" -ne 0 ] || fail "$what: mpirun exited 0"
+    [ -z "$expect" ] || grep -q "$expect" "$work/$what.txt" ||
+      fail "$what: no message '$expect': $(cat "$work/$what.txt")"
   fi
   kill -CONT "$victim" 2>/dev/null
   kill -9 "$victim" 2>/dev/null
-fi
+}
+
+# A process killed mid-run: Open MPI's launcher ends the others.
+stop_one killed KILL ""
+# A process that stops answering: the others see GVT stand still and end the run after
+# kernel.watchdog_seconds rather than wait forever.
+stop_one stopped STOP "no GVT progress for 3 s" --set kernel.watchdog_seconds=3
 exit $status

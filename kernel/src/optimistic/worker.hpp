@@ -337,7 +337,10 @@ class Worker final : public Engine {
   void idle(unsigned& spins) {
     flush_sends();
     if (adaptive_) refresh_hints();
-    const bool needs_gvt = heap_.empty() || !allowed_by_gvt(heap_.top_time());
+    // Across processes the other ranks' hints come only with GVT rounds (rank_rounds.hpp): a
+    // worker held by the lead needs a round as much as one held by GVT, or it waits for a hint
+    // that never comes while the other ranks wait for its cut.
+    const bool needs_gvt = multi_ || heap_.empty() || !allowed_by_gvt(heap_.top_time());
     const bool sleeping = spins + 1 >= spin_limit_ * 4 && (spins & 255) == 255;
     if ((needs_gvt && round_could_advance()) || sleeping) maybe_start_round();
     if (my_round() > sh_.rounds.done()) try_complete(my_round());
