@@ -502,15 +502,21 @@ void lead(UavCtx& u) {
     t.leading = false;  // nothing left to lead
 }
 
-void become_leader(UavCtx& u, const std::array<Candidate, kMaxKnown>& c, std::size_t n) {
+// Starts a team of its own: no members or pending targets yet, and `first` held (and reserved)
+// by itself, as every leader holds the target it keeps.
+void lead_with(UavCtx& u, std::uint32_t first) {
   TeamState& t = u.st.team;
   t.leading = true;
-  t.reopen = false;
   t.member_count = 0;
   t.pending_count = 0;
   t.last_cfp = t.last_refresh = -1e300;
-  hold(u, c[0].id, u.self, 1);
-  u.engage(static_cast<std::int32_t>(c[0].id));
+  hold(u, first, u.self, 1);
+  u.engage(static_cast<std::int32_t>(first));
+}
+
+void become_leader(UavCtx& u, const std::array<Candidate, kMaxKnown>& c, std::size_t n) {
+  u.st.team.reopen = false;
+  lead_with(u, c[0].id);
   for (std::size_t i = 1; i < n; ++i) add_pending(u, c[i].id);
   call_for_proposals(u, false);
 }
@@ -591,12 +597,7 @@ void maybe_decommit(UavCtx& u) {
   ++t.counts.decommits;
   unhold(u, target);
   // It now serves what it found as a team of its own, and reserves it like any leader.
-  t.leading = true;
-  t.member_count = 0;
-  t.pending_count = 0;
-  t.last_cfp = t.last_refresh = -1e300;
-  hold(u, c[0].id, u.self, 1);
-  u.engage(static_cast<std::int32_t>(c[0].id));
+  lead_with(u, c[0].id);
   call_for_proposals(u, false);
 }
 
