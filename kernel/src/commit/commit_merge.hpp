@@ -93,6 +93,18 @@ class CommitMerger {
     for (std::uint64_t off : b.order) p.order.push_back(base + off);
   }
 
+  // Appends records laid end to end in key order (what another process ships, take_below's
+  // data) from `source`, without building a batch first.
+  void add_packed(std::size_t source, std::span<const std::byte> records) {
+    auto& p = pending_[source];
+    const std::uint64_t base = p.data.size();
+    p.data.insert(p.data.end(), records.begin(), records.end());
+    for (std::size_t at = 0; at < records.size();) {
+      p.order.push_back(base + at);
+      at += record_span(reinterpret_cast<const RecordHeader*>(records.data() + at)->len);
+    }
+  }
+
   // Delivers, in key order, every record with time < bound.
   void deliver_below(Time bound, CommitSink& sink) {
     merge_below(bound, [&](const RecordHeader& h, const std::byte* bytes) {

@@ -145,16 +145,7 @@ class CommitThread {
         std::memcpy(&r, message_.data() + rows_at + i * sizeof(ProfileRow), sizeof r);
         rows_.push_back(r);
       }
-      received_.clear();
-      for (std::size_t at = records_at; at < message_.size();) {
-        received_.order.push_back(received_.data.size());
-        const auto* hdr = reinterpret_cast<const RecordHeader*>(message_.data() + at);
-        const std::size_t n = record_span(hdr->len);
-        received_.data.insert(received_.data.end(), message_.begin() + at,
-                              message_.begin() + at + n);
-        at += n;
-      }
-      merger_.add(source, received_);
+      merger_.add_packed(source, std::span<const std::byte>(message_).subspan(records_at));
       latest_gvt_[source] = std::max(latest_gvt_[source], h.bound);
       latest_round_[source] = std::max(latest_round_[source], h.round);
       remote_counts_[source - locals_] = {h.committed, h.processed};
@@ -220,7 +211,7 @@ class CommitThread {
   std::vector<Counts> remote_counts_;
   std::vector<Handoff> taken_;
   std::vector<ProfileRow> rows_;
-  RecordBatch shipped_records_, received_;
+  RecordBatch shipped_records_;
   std::vector<std::byte> message_;
   double shipped_bound_ = -kInf;
   std::uint64_t shipments_ = 0, watched_progress_ = ~std::uint64_t{0};
