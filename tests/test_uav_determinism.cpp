@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -49,8 +50,11 @@ TEST(UavSafeHorizon, HoldsWhileLpsMoveBetweenWorkers) {
     for (const auto& o : overrides) c.set(o);
     return c;
   };
+  // Sanitizer builds (which set UAVWARP_TEST_SEEDS lower) run two seeds: this is the slowest test
+  // under TSan.
+  const std::uint64_t seeds = std::getenv("UAVWARP_TEST_SEEDS") ? 2 : 3;
   std::uint64_t safe = 0, migrations = 0;
-  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+  for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     const std::string s = "run.seed=" + std::to_string(seed);
     const RunOutput ref = run_config(paper({s, "metrics.mnt=1000"}), false);
     const RunOutput r =
