@@ -752,22 +752,27 @@ TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumUnderRandomInterleavings) {
 // taken from the transport handled one drain later, and (ring_slots 8) rings that fill, so that
 // events wait in the outboxes across cuts.
 TEST(TimeWarp, GvtNeverExceedsTheTrueMinimumOnTheProductionSendPath) {
+  // Single-threaded (the harness interleaves the workers): sanitizer builds, which set
+  // UAVWARP_TEST_SEEDS lower, run half the seeds, since each costs them ten times as much.
+  const std::uint64_t seeds = std::getenv("UAVWARP_TEST_SEEDS") ? 2 : 4;
   unsigned all_rounds = 0;
   for (Time la : {0.0, 0.25}) {
     for (const unsigned flush_every : {7u, 256u}) {
       for (const unsigned ring_slots : {8u, 4096u}) {
-        for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+        for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
           SCOPED_TRACE("lookahead " + std::to_string(la) + ", flush every " +
                        std::to_string(flush_every) + ", ring " + std::to_string(ring_slots) +
                        ", seed " + std::to_string(seed));
           std::uint64_t held_back = 0;
           all_rounds += check_gvt_oracle(la, seed, flush_every, ring_slots, &held_back);
-          if (ring_slots == 8) EXPECT_GT(held_back, 0u);  // the ring did fill
+          if (ring_slots == 8) {
+            EXPECT_GT(held_back, 0u);  // the ring did fill
+          }
         }
       }
     }
   }
-  EXPECT_GE(all_rounds, 128u);  // 32 runs
+  EXPECT_GE(all_rounds, 32u * seeds);  // 8 runs per seed
 }
 
 TEST(TimeWarp, GvtRoundsOnAFreshClusterAreMonotone) {

@@ -275,6 +275,10 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   // run their share and create nothing.
   const bool root = g_ranks == nullptr || g_ranks->rank() == 0;
   if (g_ranks != nullptr) {
+    // Across processes the twin runs on rank 0 before anything else: beside the run it would take
+    // a core from another rank, and after the start-up check the other ranks would wait for it
+    // inside the run, where the GVT watchdog counts. Here they wait in the check's collective.
+    if (root) c.model->prepare(c.options, uavwarp::Model::Auxiliary::before);
     check_same_everywhere(*g_ranks, c);
     if (c.options.mode != uavwarp::Mode::optimistic) {  // before any output exists
       g_failed_everywhere = true;                       // every process has the same mode
@@ -289,7 +293,7 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   // Auxiliary runs (the UAV model's target-free twin) before any output exists, so that their
   // failure leaves nothing behind; or, with a core free, beside the run (a failure then ends the
   // run as a model error does).
-  if (root) c.model->prepare(c.options, uavwarp::Model::Auxiliary::beside);
+  if (g_ranks == nullptr) c.model->prepare(c.options, uavwarp::Model::Auxiliary::beside);
   if (!root) {
     uavwarp::run(*c.model, c.options);
     return 0;
