@@ -78,7 +78,7 @@ inline RunOutput run_config(Config config, bool with_files = true,
   model.prepare(o);
   RunOutput r;
   r.stats = run(model, o);
-  model.after_run(r.stats);
+  if (!r.stats.interrupted) model.after_run(r.stats);  // as the CLI: a summary of a whole run
   r.metrics = model.metrics();
   if (with_files) {
     for (const auto& e : fs::directory_iterator(dir))

@@ -5,6 +5,7 @@
 // 3 the run failed (model error, mode not available). Nothing is created on disk until the
 // whole configuration has been read and checked.
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -20,6 +21,7 @@
 #include <vector>
 
 #include <signal.h>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -76,6 +78,33 @@ using uwcli::UsageError;
 // whole job, since the others would wait for this one forever).
 uavwarp::Interconnect* g_ranks = nullptr;
 bool g_failed_everywhere = false;
+
+// SIGINT and SIGTERM during a run of one process: the first asks the run to stop cleanly
+// (RunOptions::interrupt), a second exits at once. Lock-free atomics: safe in a signal handler.
+std::atomic<bool> g_interrupt{false};
+std::atomic<int> g_interrupt_signal{0};
+
+extern "C" void on_interrupt(int sig) {
+  if (g_interrupt_signal.exchange(sig) != 0) ::_exit(128 + sig);
+  g_interrupt.store(true);
+}
+
+void catch_interrupts() {
+  struct sigaction sa {};
+  sa.sa_handler = on_interrupt;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+}
+
+// 130 for SIGINT, 143 for SIGTERM, as a shell reports a process its signal ended.
+int interrupted_exit_code() {
+  return 128 + g_interrupt_signal.load();
+}
+const char* interrupt_name() {
+  return g_interrupt_signal.load() == SIGTERM ? "SIGTERM" : "SIGINT";
+}
 // The output directory or a file in it could not be set up after the configuration was accepted:
 // exit 1.
 struct OutputSetupError : std::runtime_error {
@@ -290,10 +319,26 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
     c.options.interconnect = g_ranks;
   }
 
+  // A run of one process stops cleanly on SIGINT or SIGTERM. (Across processes the launcher's
+  // signals end every process, as before: they would first have to agree where to stop.)
+  if (g_ranks == nullptr) {
+    catch_interrupts();
+    c.options.interrupt = &g_interrupt;
+  }
+
   // Auxiliary runs (the UAV model's target-free twin) before any output exists, so that their
   // failure leaves nothing behind; or, with a core free, beside the run (a failure then ends the
   // run as a model error does).
-  if (g_ranks == nullptr) c.model->prepare(c.options, uavwarp::Model::Auxiliary::beside);
+  if (g_ranks == nullptr) {
+    try {
+      c.model->prepare(c.options, uavwarp::Model::Auxiliary::beside);
+    } catch (const RunError&) {
+      if (!g_interrupt.load()) throw;
+      std::fprintf(stderr, "uavwarp: interrupted (%s) before the run started: nothing written\n",
+                   interrupt_name());
+      return interrupted_exit_code();
+    }
+  }
   if (!root) {
     uavwarp::run(*c.model, c.options);
     return 0;
@@ -333,11 +378,19 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
     }
     uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
     stats.twin_wall_seconds = c.model->auxiliary_wall_seconds();
-    c.model->after_run(stats);
+    if (!stats.interrupted) c.model->after_run(stats);  // (its summary is of a whole run)
     c.model->output_status().throw_if_failed();
     const std::string json = uavwarp::stats_json(stats);
     for (auto& f : stats_files) f->commit(json);
     if (!a.quiet) print_summary(stats);
+    if (stats.interrupted) {
+      std::fprintf(stderr,
+                   "uavwarp: interrupted (%s) at simulated time %.17g of %.17g: the output files "
+                   "hold every event committed before it, and stats.json says \"status\": "
+                   "\"interrupted\"; no checkpoint was written, so to finish, run it again\n",
+                   interrupt_name(), stats.gvt_reached, stats.end_time);
+      return interrupted_exit_code();
+    }
   } catch (const uavwarp::OutputError& e) {
     // Say what happened where there is room; a stats file that cannot be written either is left
     // absent, never half-written.

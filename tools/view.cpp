@@ -305,6 +305,8 @@ json run_json(const fs::path& dir, const std::vector<FileCheck>& checks) {
         {"status", c.status}, {"message", c.message}, {"size", c.size}, {"required", c.required}};
     if (c.status != "ok" && (c.required || c.status != "missing"))
       problems.push_back(c.name + ": " + c.message);
+    else if (c.name == "stats.json" && c.status == "ok" && c.message != "ok")
+      problems.push_back(c.name + ": " + c.message);  // an interrupted run
   }
   std::error_code ec;
   return {{"dir", fs::absolute(dir, ec).lexically_normal().string()},
@@ -449,6 +451,19 @@ std::vector<FileCheck> check_run_dir(const fs::path& dir, const fs::path& profil
           c.required = false;
           c.message = "not written by the " + model + " model";
         }
+    // An interrupted run wrote its streams up to where it stopped, and no result files.
+    if (j.is_object() && j.value("status", "") == "interrupted") {
+      const std::string at = j.contains("gvt_reached") && j["gvt_reached"].is_number()
+                                 ? std::to_string(j["gvt_reached"].get<double>())
+                                 : std::string("?");
+      for (auto& c : out)
+        if (c.status == "missing" && c.name != "profile.csv") {
+          c.required = false;
+          c.message = "not written: the run was interrupted at simulated time " + at;
+        }
+      stats->message = "the run was interrupted at simulated time " + at +
+                       ": its files hold what was committed before it";
+    }
   }
   return out;
 }
@@ -465,7 +480,8 @@ int view_main(int argc, char** argv) {
   }
   auto checks = check_run_dir(o.dir, o.profile);
   for (const auto& c : checks)
-    if (c.status != "ok" && (c.required || c.status != "missing"))
+    if ((c.status != "ok" && (c.required || c.status != "missing")) ||
+        (c.status == "ok" && c.message != "ok"))
       std::fprintf(stderr, "uavwarp view: %s: %s: %s\n", c.path.string().c_str(), c.status.c_str(),
                    c.message.c_str());
 

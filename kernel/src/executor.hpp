@@ -53,6 +53,9 @@ Setup prepare(Model& model, const RunOptions& options);
 inline bool stop_requested(const RunOptions& o) noexcept {
   return o.stop != nullptr && o.stop->load(std::memory_order_relaxed);
 }
+inline bool interrupt_requested(const RunOptions& o) noexcept {
+  return o.interrupt != nullptr && o.interrupt->load(std::memory_order_relaxed);
+}
 inline constexpr const char* kStoppedMessage = "the run was stopped before its end time";
 
 // Per-actor digests of the committed event sequence. Each actor's entry is written only by the
@@ -103,6 +106,9 @@ class CommitSink {
   // After the last commit: closes the message log and lets the model finish its outputs; throws
   // OutputError if any output failed. Returns the model's digest.
   std::uint64_t finish_model();
+  // The run was interrupted with everything below gvt delivered: closes the message log, lets the
+  // model close its streams (Model::interrupted); throws OutputError if any output failed.
+  void interrupt_model(Time gvt);
   void throw_if_failed() const { model_.output_status().throw_if_failed(); }
 
  private:

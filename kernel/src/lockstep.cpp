@@ -90,6 +90,7 @@ struct LockstepShared {
   std::atomic<bool> failed{false};
   std::optional<std::string> failure;  // written by worker 0 between barriers
   std::uint64_t windows = 0;
+  Time interrupted_at = kInf;  // the end of the window after which an interrupt stopped the run
 };
 
 LockstepWorker::LockstepWorker(LockstepShared& sh, unsigned id)
@@ -180,6 +181,12 @@ void LockstepWorker::run() {
         sh_.failure = kStoppedMessage;
         sh_.failed.store(true, std::memory_order_relaxed);
       }
+      // Interrupted: this window's output is delivered, everything below its end committed.
+      if (!sh_.failed.load(std::memory_order_relaxed) && interrupt_requested(sh_.setup.options) &&
+          window_end < end) {
+        sh_.interrupted_at = window_end;
+        sh_.failed.store(true, std::memory_order_relaxed);
+      }
       ++sh_.windows;
       if (progress.due()) {
         std::uint64_t c = 0;
@@ -238,6 +245,7 @@ RunStats run_lockstep(Setup& setup) {
   for (auto& w : sh.workers) w->release_all();
   if (sh.failure) throw RunError(*sh.failure);
   sink.throw_if_failed();
+  const bool interrupted = sh.interrupted_at < setup.options.end_time;
 
   RunStats s;
   for (auto& w : sh.workers) s.events_committed += w->committed;
@@ -245,7 +253,14 @@ RunStats run_lockstep(Setup& setup) {
   s.per_lp = sh.per_lp;
   for (auto& l : s.per_lp) l.processed = l.committed;
   s.gvt_rounds = sh.windows;
-  s.fingerprint = sh.fp.combine(sink.finish_model());
+  if (interrupted) {
+    s.interrupted = true;
+    s.gvt_reached = sh.interrupted_at;
+    sink.interrupt_model(s.gvt_reached);
+    s.fingerprint = sh.fp.combine(0);
+  } else {
+    s.fingerprint = sh.fp.combine(sink.finish_model());
+  }
   finish_stats(s, setup, t0);
   return s;
 }

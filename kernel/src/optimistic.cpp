@@ -181,7 +181,14 @@ RunStats run_optimistic(Setup& setup) {
   if (cluster.sh.failure) throw RunError(*cluster.sh.failure);
   RunStats s = cluster.stats();
   if (setup.ranks > 1) return finish_across_processes(cluster, setup, std::move(s), t0);
-  s.fingerprint = cluster.sh.fp.combine(cluster.sink.finish_model());
+  if (cluster.sh.interrupted_at < setup.options.end_time) {
+    s.interrupted = true;
+    s.gvt_reached = cluster.sh.interrupted_at;
+    cluster.sink.interrupt_model(s.gvt_reached);
+    s.fingerprint = cluster.sh.fp.combine(0);
+  } else {
+    s.fingerprint = cluster.sh.fp.combine(cluster.sink.finish_model());
+  }
   finish_stats(s, setup, t0);
   return s;
 }

@@ -175,6 +175,12 @@ std::uint64_t CommitSink::finish_model() {
   return digest;
 }
 
+void CommitSink::interrupt_model(Time gvt) {
+  log_.close();
+  model_.interrupted(gvt);
+  throw_if_failed();
+}
+
 Progress::Progress(bool enabled, std::string_view mode, Time end)
     : enabled_(enabled),
       mode_(mode),
@@ -237,6 +243,7 @@ void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::ti
   s.actors = setup.actors.size();
   s.seed = setup.options.seed;
   s.end_time = setup.options.end_time;
+  if (!s.interrupted) s.gvt_reached = s.end_time;
   s.window = setup.options.mode == Mode::optimistic ? setup.options.window : 0.0;
   // Coasting forward re-executes events: work done, like any processed event.
   const std::uint64_t work = s.events_processed + s.events_coasted;
@@ -264,7 +271,7 @@ RunStats run(Model& model, const RunOptions& options) {
 std::string stats_json(const RunStats& s) {
   // ordered_json keeps the fields in the order a reader scans them: identity, counts, times.
   nlohmann::ordered_json j;
-  j["status"] = "complete";
+  j["status"] = s.interrupted ? "interrupted" : "complete";
   j["model"] = s.model;
   j["mode"] = to_string(s.mode);
   j["threads"] = s.threads;
@@ -272,6 +279,7 @@ std::string stats_json(const RunStats& s) {
   j["actors"] = s.actors;
   j["seed"] = s.seed;
   j["end_time"] = s.end_time;
+  j["gvt_reached"] = s.gvt_reached;
   j["events_committed"] = s.events_committed;
   j["events_processed"] = s.events_processed;
   j["events_rolled_back"] = s.events_rolled_back;

@@ -42,7 +42,8 @@ class SequentialEngine final : public Engine {
     const Time end = setup_.options.end_time;
     Progress progress(setup_.options.progress, "sequential", end);
     std::uint64_t n = 0;
-    while (!pending_.empty() && !error_ && !sink_.failed()) {
+    bool interrupted = false;
+    while (!pending_.empty() && !error_ && !sink_.failed() && !interrupted) {
       if (!(pending_.top_time() < end)) break;
       Event* e = pending_.pop();
       ActorBase& a = *actors[e->dst_];
@@ -63,6 +64,7 @@ class SequentialEngine final : public Engine {
       pool_.release(e);
       if ((++n & 0x3FF) == 0) {
         if (stop_requested(setup_.options)) error_ = kStoppedMessage;
+        interrupted = interrupt_requested(setup_.options);
         if ((n & 0xFFFF) == 0 && progress.due()) progress.maybe_print(t, n, n);
       }
     }
@@ -73,7 +75,15 @@ class SequentialEngine final : public Engine {
     s.events_committed = s.events_processed = n;
     for (auto& lp : per_lp) lp.processed = lp.committed;
     s.per_lp = std::move(per_lp);
-    s.fingerprint = fp.combine(sink_.finish_model());
+    // Interrupted: every event before the next one has run (events at its time may have, too).
+    s.interrupted = interrupted && !pending_.empty() && pending_.top_time() < end;
+    if (s.interrupted) {
+      s.gvt_reached = pending_.top_time();
+      sink_.interrupt_model(s.gvt_reached);
+      s.fingerprint = fp.combine(0);
+    } else {
+      s.fingerprint = fp.combine(sink_.finish_model());
+    }
     finish_stats(s, setup_, t0);
     return s;
   }

@@ -60,6 +60,7 @@ class PholdModel final : public Model {
   void open_outputs(const std::string& out_dir) override;
   void on_commit(const OutputRecord& r) override;
   std::uint64_t finish() override;
+  void interrupted(Time) override { trace_.close(); }
 
   const Params& params() const { return params_; }
   // Sum over actors of events received (a check on the final state).

@@ -147,6 +147,9 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   o.message_log_path.clear();
   o.on_committed_message = nullptr;  // the twin's messages are not the reported run's
   o.interconnect = nullptr;          // nor is it spread over the processes of the main run
+  // An interrupt during the twin stops it (a partial twin has no mean navigation time).
+  if (o.stop == nullptr) o.stop = o.interrupt;
+  o.interrupt = nullptr;
   UavModel model(twin, o);
   run(model, o);
   return model.metrics().nt_mean;
@@ -164,7 +167,7 @@ void UavModel::prepare(const RunOptions& options, Auxiliary how) {
                                                          : options.threads;
   if (how == Auxiliary::beside && cores > busy) {
     RunOptions o = sequential(options);
-    o.stop = &twin_stop_;
+    o.stop = &twin_stop_;  // (set by the destructor, after an interrupted run too)
     twin_ = std::async(std::launch::async, [this, p = sc_.p, o] {
       const auto t0 = std::chrono::steady_clock::now();
       const double mnt = measure_mnt(p, o);
@@ -337,6 +340,10 @@ std::uint64_t UavModel::finish() {
   write_tables();
   write_summary(nullptr);  // completed by after_run() with the kernel statistics
   return metrics_.result_fingerprint;
+}
+
+void UavModel::interrupted(Time) {
+  collector_->close_interrupted();
 }
 
 void UavModel::after_run(const RunStats& stats) {

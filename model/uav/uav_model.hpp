@@ -54,6 +54,7 @@ class UavModel final : public Model {
   void after_run(const RunStats& stats) override;
   void on_commit(const OutputRecord& record) override;
   std::uint64_t finish() override;
+  void interrupted(Time gvt) override;
   // The message counters of the actors built here, summed (ActorTotals' bytes).
   std::vector<std::byte> final_share() const override;
   // Adds one process's share; once any is absorbed, finish() reads the shares' sum, which must

@@ -86,6 +86,11 @@ class Model {
   // After the last commit: the model may close its outputs and contribute a digest of its
   // final state to the fingerprint (0 = none).
   virtual std::uint64_t finish() { return 0; }
+  // Instead of finish() when the run was interrupted (RunOptions::interrupt): every record of an
+  // event below gvt has been delivered, and none at or above it. The model closes its streaming
+  // files (whole records, a prefix of what the whole run would write) and writes no result files:
+  // they would describe a run that did not happen.
+  virtual void interrupted(Time gvt) { (void)gvt; }
 
   // ---- A run spread over processes (MPI ranks; kernel/README.md, "Ranks") ----
   // How many actors the model has, known before any is built: the kernel partitions them across

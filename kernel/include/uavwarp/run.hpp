@@ -62,6 +62,13 @@ struct RunOptions {
   // where the executors check their outputs (sequential: every 1024 events; lock-step: each
   // window; optimistic: each pass of the commit thread). Null: never.
   const std::atomic<bool>* stop = nullptr;
+  // Set from another thread (the CLI's SIGINT handler) to end the run early but cleanly: it stops
+  // at the next point where everything below some time is committed (sequential: the next of
+  // every 1024 events; lock-step: the window's end; optimistic: the next pass of the commit
+  // thread, at the GVT it has delivered), delivers every committed record below that time, calls
+  // Model::interrupted() instead of finish(), and run() returns with RunStats::interrupted set
+  // and gvt_reached that time. Null: never. A run across processes ignores it.
+  const std::atomic<bool>* interrupt = nullptr;
   // Reporting.
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none
@@ -138,6 +145,11 @@ struct RunStats {
   // by the front end that called it; not part of wall_seconds.
   double twin_wall_seconds = 0;
   std::uint64_t fingerprint = 0;
+  // RunOptions::interrupt stopped the run before its end time: every event below gvt_reached is
+  // committed and its output delivered, nothing at or above it (the fingerprint and the counts
+  // then cover a prefix of the run, not the whole). A complete run has gvt_reached = end_time.
+  bool interrupted = false;
+  Time gvt_reached = 0;
   // Kernel self-check: events below GVT that ran again or rolled back (always 0 when correct).
   std::uint64_t gvt_violations = 0;
   // Optimistic mode: events re-executed to coast forward from a checkpoint (work, counted in

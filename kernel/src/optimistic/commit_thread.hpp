@@ -193,6 +193,13 @@ class CommitThread {
     // An output failed: stop every worker now, within this GVT round.
     if (sink_.failed() && !sh_.failed()) sh_.fail("an output failed");
     if (!sh_.failed() && stop_requested(sh_.setup.options)) sh_.fail(kStoppedMessage);
+    // Interrupted: everything below the bound is delivered; stop the workers, deliver no more.
+    // (A run across processes ignores it: its processes would have to agree on the bound.)
+    if (!sh_.failed() && ic_ == nullptr && interrupt_requested(sh_.setup.options) &&
+        bound < sh_.setup.options.end_time) {
+      sh_.interrupted_at = std::max(bound, 0.0);
+      sh_.stop.store(true, std::memory_order_release);
+    }
   }
 
   Shared& sh_;

@@ -79,6 +79,9 @@ struct Shared {
   MemoryThrottle throttle;
 
   std::atomic<bool> stop{false};
+  // RunOptions::interrupt: the GVT up to which the commit thread had delivered when it stopped the
+  // run (kInf: not interrupted). Written before stop, read after the workers have joined.
+  double interrupted_at = kInf;
   std::mutex fail_mu;  // taken once, on failure
   std::optional<std::string> failure;
 

@@ -170,6 +170,12 @@ void Collector::on_record(const OutputRecord& r) {
   }
 }
 
+void Collector::close_interrupted() {
+  utility_.close();
+  collisions_.close();
+  traj_.close();
+}
+
 void Collector::finish() {
   advance(std::floor(last_time_) + 1.0);
   flush_collisions();

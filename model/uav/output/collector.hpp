@@ -48,6 +48,9 @@ class Collector {
   void on_record(const OutputRecord& r);
   // Writes what is left up to the last record's time and closes the streams.
   void finish();
+  // The run was interrupted: closes the streams as they are (the rows and frames of whole seconds
+  // written so far), leaving out the second in progress.
+  void close_interrupted();
 
   const std::vector<UavResult>& uavs() const { return uavs_; }
   const std::vector<TargetResult>& targets() const { return targets_; }

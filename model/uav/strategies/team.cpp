@@ -371,7 +371,9 @@ void award_round(UavCtx& u) {
     arrival[0] = best;
     std::array<bool, kMaxBids + 1> in{};
     in[static_cast<std::size_t>(bb)] = true;
-    while (n < tp.max_uavs_per_target) {
+    // (the config bounds the key by kMaxServers; the min lets the compiler see it)
+    const std::uint32_t most = std::min<std::uint32_t>(tp.max_uavs_per_target, kMaxServers);
+    while (n < most) {
       int cb = -1;
       double cc = kInf;
       for (std::uint8_t b = 0; b < ns; ++b) {
@@ -383,9 +385,10 @@ void award_round(UavCtx& u) {
         }
       }
       if (cb < 0) break;
-      std::array<double, kMaxServers> more = arrival;
-      more[n] = cc;
-      std::sort(more.begin(), more.begin() + n + 1);
+      std::array<double, kMaxServers> more = arrival;  // arrival is sorted: insert cc in order
+      std::uint32_t k = n;
+      for (; k > 0 && more[k - 1] > cc; --k) more[k] = more[k - 1];
+      more[k] = cc;
       const double saved =
           completion(u, arrival, n, value[j]) - completion(u, more, n + 1, value[j]);
       if (!(saved > flight(static_cast<std::uint8_t>(cb), j))) break;

@@ -1,0 +1,283 @@
+// An interrupted run (RunOptions::interrupt; SIGINT or SIGTERM to the CLI) stops cleanly: every
+// record of an event below the GVT it reached is delivered and none above, so its streaming files
+// are a prefix of the whole run's (whole rows and frames), it writes no result files, and the CLI
+// says so in stats.json ("status": "interrupted", "gvt_reached") and exits 130 or 143.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "test_support.hpp"
+#include "test_uav_support.hpp"
+
+namespace uwtest {
+namespace {
+
+namespace fs = std::filesystem;
+using uavtest::run_config;
+using uavtest::RunOutput;
+using uavtest::small_config;
+
+struct Exec {
+  const char* mode;
+  unsigned threads, lps;
+};
+const std::vector<Exec> kExecs = {
+    {"sequential", 1, 1}, {"lockstep", 2, 3}, {"optimistic", 2, 3}, {"optimistic", 2, 16}};
+
+std::size_t lines(const std::string& s) {
+  return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n'));
+}
+
+// configs/small.toml run whole, then interrupted from its commit path once a message half way
+// through the mission is committed (so the interrupt lands at a point that depends on the mode and
+// the interleaving, as a Ctrl-C does): the cut run's streams are a non-trivial prefix of the
+// whole run's, cut where its GVT says.
+TEST(InterruptedRun, StreamsArePrefixesOfTheWholeRunUpToTheGvtReached) {
+  for (std::uint64_t seed = 1; seed <= test_seeds(3); ++seed) {
+    for (const Exec& e : kExecs) {
+      const std::string what = std::string(e.mode) + " T=" + std::to_string(e.threads) +
+                               " K=" + std::to_string(e.lps) + " seed " + std::to_string(seed);
+      const std::vector<std::string> keys = {"run.seed=" + std::to_string(seed),
+                                             std::string("kernel.mode=") + e.mode,
+                                             "kernel.threads=" + std::to_string(e.threads),
+                                             "kernel.lps=" + std::to_string(e.lps),
+                                             "kernel.window=5",
+                                             "metrics.mnt=1000"};
+      const RunOutput whole = run_config(small_config(keys));
+      const Time end = whole.stats.end_time;
+      // Half way through what happens: the mission ends (the last UAV lands) well before the
+      // end time, and the rest of the run goes by in a few GVT rounds.
+      const double active = static_cast<double>(lines(whole.files.at("utility.csv")) - 1);
+      const Time half = std::floor(active / 2);
+      auto flag = std::make_shared<std::atomic<bool>>(false);
+      const RunOutput cut = run_config(small_config(keys), true, [&](RunOptions& o) {
+        o.interrupt = flag.get();
+        o.on_committed_message = [flag, at = half](const uavwarp::CommittedMessage& m) {
+          if (m.key.time >= at) flag->store(true);
+        };
+      });
+      ASSERT_TRUE(cut.stats.interrupted) << what;
+      EXPECT_FALSE(whole.stats.interrupted) << what;
+      EXPECT_EQ(whole.stats.gvt_reached, end) << what;
+      const Time g = cut.stats.gvt_reached;
+      EXPECT_GE(g, half) << what;  // the message that asked was committed, so below it
+      EXPECT_LT(g, end) << what;
+      EXPECT_LT(cut.stats.events_committed, whole.stats.events_committed) << what;
+      // Result files describe a whole run: none.
+      for (const char* f : {"metrics.json", "summary.json", "uavs.csv", "targets.csv"})
+        EXPECT_EQ(cut.files.count(f), 0u) << what << ": " << f;
+      for (const char* f : {"utility.csv", "collisions.csv"}) {
+        ASSERT_TRUE(cut.files.count(f)) << what << ": no " << f;
+        const std::string& a = cut.files.at(f);
+        const std::string& b = whole.files.at(f);
+        EXPECT_TRUE(b.compare(0, a.size(), a) == 0) << what << ": " << f << " is not a prefix";
+        EXPECT_TRUE(a.empty() || a.back() == '\n') << what << ": " << f << " ends mid-row";
+      }
+      // utility.csv has a header and a row per whole second: a row for second s is written once
+      // a record at s + 1 or later is delivered, and every delivered record lies below g.
+      const std::size_t rows = lines(cut.files.at("utility.csv")) - 1;
+      EXPECT_LE(static_cast<double>(rows), std::ceil(g)) << what;
+      EXPECT_GE(static_cast<double>(rows), std::floor(g) - 2) << what;
+      EXPECT_LT(rows, lines(whole.files.at("utility.csv")) - 1) << what;
+      // trajectory.bin: whole frames, the whole run's but for the frame count in the header.
+      const std::string& ta = cut.files.at("trajectory.bin");
+      const std::string& tb = whole.files.at("trajectory.bin");
+      ASSERT_LT(ta.size(), tb.size()) << what;
+      std::size_t first = ta.size(), last = 0;
+      for (std::size_t i = 0; i < ta.size(); ++i)
+        if (ta[i] != tb[i]) {
+          first = std::min(first, i);
+          last = i;
+        }
+      if (first < ta.size()) {
+        EXPECT_LT(last, 64u) << what << ": frames differ, not only the header";
+        EXPECT_LT(last - first, 8u) << what;
+      }
+      EXPECT_GT(ta.size(), 64u) << what;
+    }
+  }
+}
+
+// PHOLD's trace too, and an interrupt asked for before the first event: nothing committed is
+// lost and nothing uncommitted is written in any mode.
+TEST(InterruptedRun, PholdTraceIsAPrefixAndAnEarlyInterruptCommitsAPrefix) {
+  for (const Exec& e : kExecs) {
+    const std::string what = std::string(e.mode) + " T=" + std::to_string(e.threads);
+    auto run_traced = [&](const std::atomic<bool>* interrupt, std::string& trace) {
+      phold::Params p;
+      p.actors = 64;
+      p.lookahead = 0.5;
+      p.trace = true;
+      RunOptions o = options(e.mode[0] == 's'   ? Mode::sequential
+                             : e.mode[0] == 'l' ? Mode::lockstep
+                                                : Mode::optimistic,
+                             e.threads, e.lps, 200.0, 5);
+      o.interrupt = interrupt;
+      TempDir dir;
+      const RunStats s = run_phold(p, o, dir.str());
+      trace = slurp(dir.path() / "phold-trace.csv");
+      return s;
+    };
+    std::string whole_trace, cut_trace;
+    const RunStats whole = run_traced(nullptr, whole_trace);
+    const std::atomic<bool> now{true};
+    const RunStats cut = run_traced(&now, cut_trace);
+    ASSERT_TRUE(cut.interrupted) << what;
+    EXPECT_LT(cut.gvt_reached, 200.0) << what;
+    EXPECT_LT(cut_trace.size(), whole_trace.size()) << what;
+    EXPECT_TRUE(whole_trace.compare(0, cut_trace.size(), cut_trace) == 0) << what;
+    EXPECT_TRUE(cut_trace.empty() || cut_trace.back() == '\n') << what;
+  }
+}
+
+// ---- the CLI: signals ----
+
+struct Started {
+  pid_t pid = -1;
+};
+
+// Starts `uavwarp args...` with its output in dir/stdout and dir/stderr.
+Started start(const std::vector<std::string>& args, const fs::path& dir) {
+  std::vector<char*> argv;
+  static char bin[] = UAVWARP_BIN;
+  argv.push_back(bin);
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
+  const pid_t pid = ::fork();
+  if (pid != 0) return {pid};
+  ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
+  ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
+  ::dup2(::open("/dev/null", O_RDONLY), 0);
+  ::execv(bin, argv.data());
+  ::_exit(127);
+}
+
+int wait_code(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Waits until the run is under way: its streams exist (they are opened just before the run).
+bool wait_started(const fs::path& out) {
+  for (int i = 0; i < 6000; ++i) {
+    if (fs::exists(out / "utility.csv")) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+// large.toml to its full end time runs for minutes: a signal a moment after the start always
+// lands mid-run.
+std::vector<std::string> long_run(const char* mode, const fs::path& out) {
+  return {"run",       std::string(UAVWARP_SOURCE_DIR) + "/configs/large.toml",
+          "--mode",    mode,
+          "--threads", "2",
+          "--set",     "metrics.mnt=1000",
+          "--quiet",   "--out",
+          out.string()};
+}
+
+TEST(InterruptedRun, SigintAndSigtermStopTheRunCleanlyInEveryMode) {
+  for (const char* mode : {"sequential", "lockstep", "optimistic"}) {
+    for (const int sig : {SIGINT, SIGTERM}) {
+      const std::string what = std::string(mode) + (sig == SIGINT ? " SIGINT" : " SIGTERM");
+      TempDir dir;
+      const fs::path out = dir.path() / "out";
+      const Started p = start(long_run(mode, out), dir.path());
+      ASSERT_TRUE(wait_started(out)) << what;
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      ::kill(p.pid, sig);
+      EXPECT_EQ(wait_code(p.pid), 128 + sig) << what;
+      const std::string err = slurp(dir.path() / "stderr");
+      EXPECT_NE(err.find(sig == SIGINT ? "interrupted (SIGINT)" : "interrupted (SIGTERM)"),
+                std::string::npos)
+          << what << ": " << err;
+      ASSERT_TRUE(fs::exists(out / "stats.json")) << what;
+      const auto j = nlohmann::json::parse(slurp(out / "stats.json"));
+      EXPECT_EQ(j["status"], "interrupted") << what;
+      EXPECT_LT(j["gvt_reached"].get<double>(), j["end_time"].get<double>()) << what;
+      EXPECT_GE(j["gvt_reached"].get<double>(), 0.0) << what;
+      EXPECT_FALSE(fs::exists(out / "metrics.json")) << what;
+      const std::string utility = slurp(out / "utility.csv");
+      EXPECT_TRUE(!utility.empty() && utility.back() == '\n') << what;
+      for (const auto& f : fs::directory_iterator(out))  // no temporary file left behind
+        EXPECT_EQ(f.path().filename().string().find(".tmp"), std::string::npos)
+            << what << ": " << f.path();
+    }
+  }
+}
+
+// The viewer says which run it shows: an interrupted one, whose result files are missing for that
+// reason (it prints what it found on the terminal before it serves).
+TEST(InterruptedRun, TheViewerSaysTheRunWasInterrupted) {
+  TempDir dir;
+  const fs::path out = dir.path() / "out";
+  const Started p = start(long_run("optimistic", out), dir.path());
+  ASSERT_TRUE(wait_started(out));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ::kill(p.pid, SIGINT);
+  ASSERT_EQ(wait_code(p.pid), 130);
+  const fs::path vdir = dir.path() / "view";
+  fs::create_directories(vdir);
+  const Started v = start({"view", out.string(), "--port", "0"}, vdir);
+  std::string err;
+  for (int i = 0; i < 1000 && err.find("http://") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    err = slurp(vdir / "stderr") + slurp(vdir / "stdout");
+  }
+  ::kill(v.pid, SIGINT);
+  EXPECT_EQ(wait_code(v.pid), 0) << err;
+  EXPECT_NE(err.find("stats.json: ok: the run was interrupted at simulated time"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(err.find("summary.json: missing"), std::string::npos) << err;
+}
+
+// A second Ctrl-C exits at once: still 130, and whatever is there is whole (a stats.json, if the
+// first had got as far as writing it, says interrupted).
+TEST(InterruptedRun, ASecondSigintExitsAtOnce) {
+  TempDir dir;
+  const fs::path out = dir.path() / "out";
+  const Started p = start(long_run("optimistic", out), dir.path());
+  ASSERT_TRUE(wait_started(out));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ::kill(p.pid, SIGINT);
+  ::kill(p.pid, SIGINT);
+  EXPECT_EQ(wait_code(p.pid), 130);
+  if (fs::exists(out / "stats.json")) {
+    const auto j = nlohmann::json::parse(slurp(out / "stats.json"));
+    EXPECT_EQ(j["status"], "interrupted");
+  }
+  const std::string utility = slurp(out / "utility.csv");
+  EXPECT_TRUE(utility.empty() || utility.back() == '\n');
+}
+
+// A complete run says so.
+TEST(InterruptedRun, ACompleteRunSaysComplete) {
+  TempDir dir;
+  const fs::path out = dir.path() / "out";
+  const Started p = start({"run", std::string(UAVWARP_SOURCE_DIR) + "/configs/small.toml", "--set",
+                           "metrics.mnt=1000", "--quiet", "--out", out.string()},
+                          dir.path());
+  EXPECT_EQ(wait_code(p.pid), 0);
+  const auto j = nlohmann::json::parse(slurp(out / "stats.json"));
+  EXPECT_EQ(j["status"], "complete");
+  EXPECT_EQ(j["gvt_reached"], j["end_time"]);
+}
+
+}  // namespace
+}  // namespace uwtest
