@@ -506,6 +506,72 @@ std::vector<std::string> runs_rows(const fs::path& csv) {
   return rows;
 }
 
+// A sweep started again into its own directory takes every run that completed there instead of
+// running it again: after a whole sweep, all of them (runs.csv byte-identical, wall times
+// included, since they come from the runs/ files); after a sweep killed part way, or with
+// results lost or corrupted, the rest run and the rows (less wall time) are the whole sweep's.
+TEST(SweepResume, ASweepStartedAgainContinuesWhereTheLastStopped) {
+  const TempDir tmp;
+  const fs::path& root = tmp.path;
+  auto sweep_file = [&](const fs::path& out) {
+    const fs::path f = root / (out.filename().string() + ".toml");
+    std::ofstream(f) << "[sweep]\nconfig = \"" << kSmall << "\"\nseeds = 2\njobs = 2\nout = \""
+                     << out.string()
+                     << "\"\n[grid]\n\"uav.count\" = [2, 3, 4]\n[set]\n\"run.end_time\" = 60.0\n";
+    return f.string();
+  };
+  const std::string all = sweep_file(root / "all");
+  const Child first = run_child({"sweep", all});
+  ASSERT_EQ(first.code, 0) << first.err;
+  EXPECT_EQ(first.out.find("from an earlier sweep"), std::string::npos) << first.out;
+  const std::string table = slurp(root / "all" / "runs.csv");
+  const auto rows = runs_rows(root / "all" / "runs.csv");
+  std::size_t kept = 0;
+  for (const auto& e : fs::directory_iterator(root / "all" / "runs")) {
+    kept += 1;
+    EXPECT_EQ(e.path().extension(), ".json") << e.path();
+  }
+  EXPECT_EQ(kept, 12u);  // 6 twins (a uav.count and a seed each) and 6 runs
+
+  const Child again = run_child({"sweep", all});
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.out.find("12 of them complete from an earlier sweep"), std::string::npos)
+      << again.out;
+  EXPECT_TRUE(slurp(root / "all" / "runs.csv") == table);
+
+  // Lost and corrupted results: those run again, and only those.
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(root / "all" / "runs")) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  fs::remove(files[0]);
+  fs::remove(files[1]);
+  std::ofstream(files[2], std::ios::trunc) << "{\"key\": \"tw";  // cut mid-write
+  std::ofstream(files[3], std::ios::trunc) << "{\"key\": \"another run\", \"events\": 1}";
+  const Child mended = run_child({"sweep", all});
+  ASSERT_EQ(mended.code, 0) << mended.err;
+  EXPECT_NE(mended.out.find("8 of them complete from an earlier sweep"), std::string::npos)
+      << mended.out;
+  EXPECT_EQ(runs_rows(root / "all" / "runs.csv"), rows);
+
+  // Killed at a random moment (once some runs are kept), then started again.
+  for (const int wait_ms : {0, 150, 400}) {
+    const fs::path out = root / ("killed" + std::to_string(wait_ms));
+    const std::string killed = sweep_file(out);
+    const Spawned p = spawn({"sweep", killed, "--quiet"}, {});
+    for (int i = 0; i < 3000 && !(fs::exists(out / "runs") && !fs::is_empty(out / "runs")); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    std::this_thread::sleep_for(std::chrono::milliseconds(wait_ms));
+    ::kill(p.pid, SIGKILL);
+    wait_for(p);
+    const Child resumed = run_child({"sweep", killed});
+    ASSERT_EQ(resumed.code, 0) << resumed.err;
+    EXPECT_EQ(runs_rows(out / "runs.csv"), rows) << "killed after " << wait_ms << " ms";
+    // Whole files only: a temporary file the killed sweep left is removed by the next one.
+    for (const auto& e : fs::directory_iterator(out / "runs"))
+      EXPECT_EQ(e.path().extension(), ".json") << e.path();
+  }
+}
+
 TEST(SweepShards, TheShardsOfASweepRunEveryPointOnceAndGiveTheWholeSweepsRows) {
   const TempDir tmp;
   const fs::path& root = tmp.path;

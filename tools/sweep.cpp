@@ -16,17 +16,27 @@
 // point. Then every grid point and seed runs with metrics.mnt set to its own twin's MNT.
 // Every run is sequential (the parallelism is across runs). Output: runs.csv (one row per run,
 // twins included), aggregate.csv (per grid point: n, mean and 95% CI of each metric), mnt.csv.
+// Each run that completes leaves its results in runs/<digest>.json, keyed by its kind and its
+// whole effective configuration: a sweep started again into the same directory (after it was
+// killed, or with more seeds or grid values) takes those instead of running them again.
 #include "sweep.hpp"
+
+#include <signal.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -37,6 +47,7 @@
 #include "registry.hpp"
 #include "uav/uav_model.hpp"
 #include "uavwarp/config.hpp"
+#include "uavwarp/digest.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
 #include "uavwarp/string_literal.hpp"
@@ -158,6 +169,38 @@ Sweep read_sweep(const std::string& path) {
 }
 
 // One run: the overrides on top of the base config.
+// The metrics a sweep reports, with how to read one from a run's Metrics and put it back (a run
+// taken from an earlier sweep).
+struct MetricColumn {
+  const char* name;
+  double (*get)(const uavwarp::uav::Metrics&);
+  void (*set)(uavwarp::uav::Metrics&, double);
+};
+template <class T>
+T as(double v) {
+  return static_cast<T>(v);
+}
+const std::vector<MetricColumn> kMetrics = {
+    {"asc_seconds", [](const auto& m) { return m.asc; }, [](auto& m, double v) { m.asc = v; }},
+    {"mnt_seconds", [](const auto& m) { return m.mnt; }, [](auto& m, double v) { m.mnt = v; }},
+    {"nt_mean_seconds", [](const auto& m) { return m.nt_mean; },
+     [](auto& m, double v) { m.nt_mean = v; }},
+    {"mission_end_seconds", [](const auto& m) { return m.mission_end; },
+     [](auto& m, double v) { m.mission_end = v; }},
+    {"targets_found", [](const auto& m) { return static_cast<double>(m.targets_found); },
+     [](auto& m, double v) { m.targets_found = as<decltype(m.targets_found)>(v); }},
+    {"targets_emptied", [](const auto& m) { return static_cast<double>(m.targets_emptied); },
+     [](auto& m, double v) { m.targets_emptied = as<decltype(m.targets_emptied)>(v); }},
+    {"utility_total", [](const auto& m) { return m.utility_total; },
+     [](auto& m, double v) { m.utility_total = v; }},
+    {"services", [](const auto& m) { return static_cast<double>(m.services); },
+     [](auto& m, double v) { m.services = as<decltype(m.services)>(v); }},
+    {"collisions", [](const auto& m) { return static_cast<double>(m.collisions); },
+     [](auto& m, double v) { m.collisions = as<decltype(m.collisions)>(v); }},
+    {"uavs_landed", [](const auto& m) { return static_cast<double>(m.uavs_landed); },
+     [](auto& m, double v) { m.uavs_landed = as<decltype(m.uavs_landed)>(v); }},
+};
+
 struct Job {
   bool twin = false;
   std::size_t point = 0;  // index into the grid points (runs) or twin keys (twins)
@@ -169,7 +212,57 @@ struct Job {
   uavwarp::uav::Metrics m;
   double wall = 0;
   std::uint64_t events = 0;
+  bool reused = false;  // its results came from an earlier sweep's runs/ file
 };
+
+// Where a completed run's results are kept: runs/<digest of its key>.json under the sweep's
+// directory. The key (the kind and the effective configuration, every key with its value, as
+// `uavwarp validate` lists it) is stored too, so a digest that collides is not taken for it.
+fs::path result_path(const Sweep& s, const std::string& key) {
+  const uavwarp::Digest d =
+      uavwarp::Digest().add_bytes(std::as_bytes(std::span(key.data(), key.size())));
+  return s.out / "runs" / (uavwarp::to_hex(d.value()) + ".json");
+}
+
+// An earlier sweep's results for this key, if a whole and matching file holds them.
+bool load_result(const fs::path& p, const std::string& key, Job& j) {
+  std::error_code ec;
+  if (!fs::is_regular_file(p, ec)) return false;
+  std::ifstream in(p, std::ios::binary);
+  const nlohmann::json r = nlohmann::json::parse(in, nullptr, false);
+  if (!r.is_object() || r.value("key", "") != key || !r.contains("metrics") ||
+      !r["metrics"].is_object() || !r.contains("events") || !r["events"].is_number_unsigned() ||
+      !r.contains("wall_seconds") || !r["wall_seconds"].is_number())
+    return false;
+  uavwarp::uav::Metrics m;
+  for (const auto& c : kMetrics) {
+    const auto v = r["metrics"].find(c.name);
+    if (v == r["metrics"].end() || !v->is_number()) return false;
+    c.set(m, v->get<double>());
+  }
+  j.m = m;
+  j.events = r["events"].get<std::uint64_t>();
+  j.wall = r["wall_seconds"].get<double>();
+  j.ok = j.reused = true;
+  return true;
+}
+
+// Written whole (temporary file, fsync, rename), so a killed sweep leaves none half-written. One
+// that cannot be written costs only a rerun of that run in a later sweep: said, not fatal.
+void save_result(const fs::path& p, const std::string& key, const Job& j) {
+  nlohmann::ordered_json r;
+  r["key"] = key;
+  r["events"] = j.events;
+  r["wall_seconds"] = j.wall;
+  auto& m = r["metrics"] = nlohmann::ordered_json::object();
+  for (const auto& c : kMetrics) m[c.name] = c.get(j.m);
+  uavwarp::OutputStatus status;
+  if (!uavwarp::write_file_atomically(p.string(), r.dump(2) + "\n", status))
+    std::fprintf(stderr,
+                 "uavwarp sweep: warning: %s: the run's results are kept in memory only (a "
+                 "sweep started again would run it again)\n",
+                 status.first() ? status.first()->message().c_str() : p.string().c_str());
+}
 
 // Keys that do not change the target-free twin.
 bool twin_independent(const std::string& key) {
@@ -177,7 +270,24 @@ bool twin_independent(const std::string& key) {
          key.rfind("output.", 0) == 0 || key == "metrics.mnt";
 }
 
-void run_job(const Sweep& s, Job& j) {
+// A sweep killed while it wrote a result leaves its temporary file (NAME.tmp.PID, from
+// write_file_atomically); one whose process is gone is removed. (A sweep still running into the
+// same directory keeps its own.)
+void remove_stale_temporaries(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    const auto at = name.rfind(".tmp.");
+    if (at == std::string::npos) continue;
+    char* end = nullptr;
+    const long pid = std::strtol(name.c_str() + at + 5, &end, 10);
+    if (pid <= 0 || *end != '\0') continue;
+    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove(e.path(), ec);
+  }
+}
+
+// persist: take the results from an earlier sweep when they are there, keep them when not.
+void run_job(const Sweep& s, Job& j, bool persist = true) {
   try {
     Config c = Config::load(s.base_config.string());
     for (const auto& [k, v] : s.fixed) c.set(k + "=" + v, "sweep [set]");
@@ -191,6 +301,9 @@ void run_job(const Sweep& s, Job& j) {
     auto* uav = dynamic_cast<uavwarp::uav::UavModel*>(model.get());
     if (uav == nullptr)
       throw ConfigError(s.base_config.string() + ": a sweep needs model = \"uav\"");
+    const std::string key = std::string(j.twin ? "twin\n" : "run\n") + c.listing();
+    const fs::path done = result_path(s, key);
+    if (persist && load_result(done, key, j)) return;
     uav->open_outputs("");
     uav->prepare(o);
     const uavwarp::RunStats st = uavwarp::run(*uav, o);
@@ -198,6 +311,7 @@ void run_job(const Sweep& s, Job& j) {
     j.wall = st.wall_seconds;
     j.events = st.events_committed;
     j.ok = true;
+    if (persist) save_result(done, key, j);
   } catch (const std::exception& e) {
     j.error = e.what();
   }
@@ -279,23 +393,6 @@ void write_result(const fs::path& p, const std::string& text) {
   uavwarp::write_file_atomically(p.string(), text, status);
   status.throw_if_failed();
 }
-
-struct MetricColumn {
-  const char* name;
-  double (*get)(const uavwarp::uav::Metrics&);
-};
-const std::vector<MetricColumn> kMetrics = {
-    {"asc_seconds", [](const auto& m) { return m.asc; }},
-    {"mnt_seconds", [](const auto& m) { return m.mnt; }},
-    {"nt_mean_seconds", [](const auto& m) { return m.nt_mean; }},
-    {"mission_end_seconds", [](const auto& m) { return m.mission_end; }},
-    {"targets_found", [](const auto& m) { return static_cast<double>(m.targets_found); }},
-    {"targets_emptied", [](const auto& m) { return static_cast<double>(m.targets_emptied); }},
-    {"utility_total", [](const auto& m) { return m.utility_total; }},
-    {"services", [](const auto& m) { return static_cast<double>(m.services); }},
-    {"collisions", [](const auto& m) { return static_cast<double>(m.collisions); }},
-    {"uavs_landed", [](const auto& m) { return static_cast<double>(m.uavs_landed); }},
-};
 
 struct Args {
   std::string file;
@@ -383,12 +480,13 @@ int sweep(const Args& a) {
     Job probe;
     probe.overrides = points[0];
     probe.overrides.emplace_back("run.end_time", "1.0");
-    run_job(s, probe);
+    run_job(s, probe, false);
     if (!probe.ok) throw ConfigError(probe.error);
   }
   std::error_code ec;
-  fs::create_directories(s.out, ec);
+  fs::create_directories(s.out / "runs", ec);
   if (ec) throw std::runtime_error(s.out.string() + ": cannot create directory: " + ec.message());
+  remove_stale_temporaries(s.out / "runs");
 
   std::vector<Job> twins, runs;
   for (std::size_t k = 0; k < twin_keys.size(); ++k)
@@ -491,11 +589,18 @@ int sweep(const Args& a) {
     append_format(f, "%zu,%.10g,%.10g\n", st.n, st.mean, st.ci95);
   }
   write_result(s.out / "mnt.csv", f);
-  if (!a.quiet)
+  std::size_t reused = 0;
+  for (const auto* jobs : {&twins, &runs})
+    for (const Job& j : *jobs) reused += j.reused;
+  if (!a.quiet) {
     std::printf(
-        "sweep: %zu runs and %zu twins in %s (runs.csv, aggregate.csv, mnt.csv), %d failed\n"
-        "plot it: tools/plot_sweep.py %s\n",
-        runs.size(), twins.size(), s.out.string().c_str(), failed, s.out.string().c_str());
+        "sweep: %zu runs and %zu twins in %s (runs.csv, aggregate.csv, mnt.csv), %d failed\n",
+        runs.size(), twins.size(), s.out.string().c_str(), failed);
+    if (reused > 0)
+      std::printf("  %zu of them complete from an earlier sweep into %s (runs/), not run again\n",
+                  reused, s.out.string().c_str());
+    std::printf("plot it: tools/plot_sweep.py %s\n", s.out.string().c_str());
+  }
   return failed ? 3 : 0;
 }
 
