@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -137,8 +138,20 @@ TEST(InterruptedRun, PholdTraceIsAPrefixAndAnEarlyInterruptCommitsAPrefix) {
     ASSERT_TRUE(cut.interrupted) << what;
     EXPECT_LT(cut.gvt_reached, 200.0) << what;
     EXPECT_LT(cut_trace.size(), whole_trace.size()) << what;
-    EXPECT_TRUE(whole_trace.compare(0, cut_trace.size(), cut_trace) == 0) << what;
-    EXPECT_TRUE(cut_trace.empty() || cut_trace.back() == '\n') << what;
+    // The trace is in commit (key) order: the cut must be exactly the whole trace's rows below
+    // the GVT reached, everything committed below it and nothing at or above it.
+    std::istringstream rows(whole_trace);
+    std::string line, below;
+    std::getline(rows, line);
+    below = line + "\n";
+    while (std::getline(rows, line) && std::stod(line) < cut.gvt_reached) below += line + "\n";
+    // Sequential runs 1024 events and lock-step a window before they look; the commit thread may
+    // look before anything is committed, and then stops at once with nothing.
+    if (std::string(e.mode) != "optimistic") {
+      EXPECT_GT(lines(below), 1u) << what;
+    }
+    EXPECT_TRUE(cut_trace == below)
+        << what << ": the trace is not the rows below GVT " << cut.gvt_reached;
   }
 }
 

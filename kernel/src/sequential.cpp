@@ -5,6 +5,7 @@
 #include "event_pool.hpp"
 #include "executor.hpp"
 #include "pending_set.hpp"
+#include "time_limits.hpp"
 #include "uavwarp/context.hpp"
 
 namespace uavwarp::detail {
@@ -43,8 +44,12 @@ class SequentialEngine final : public Engine {
     Progress progress(setup_.options.progress, "sequential", end);
     std::uint64_t n = 0;
     bool interrupted = false;
-    while (!pending_.empty() && !error_ && !sink_.failed() && !interrupted) {
+    Time last = -kInf;
+    while (!pending_.empty() && !error_ && !sink_.failed()) {
       if (!(pending_.top_time() < end)) break;
+      // Interrupted: finish the events of the time in progress, so that everything below the
+      // next time is committed and nothing at or above it.
+      if (interrupted && pending_.top_time() != last) break;
       Event* e = pending_.pop();
       ActorBase& a = *actors[e->dst_];
       current_ = &e->key_;
@@ -61,10 +66,11 @@ class SequentialEngine final : public Engine {
       fp.commit(*e);
       ++per_lp[setup_.lp_of[e->dst_]].committed;
       const Time t = e->key_.time;
+      last = t;
       pool_.release(e);
       if ((++n & 0x3FF) == 0) {
         if (stop_requested(setup_.options)) error_ = kStoppedMessage;
-        interrupted = interrupt_requested(setup_.options);
+        interrupted = interrupted || interrupt_requested(setup_.options);
         if ((n & 0xFFFF) == 0 && progress.due()) progress.maybe_print(t, n, n);
       }
     }
@@ -75,7 +81,6 @@ class SequentialEngine final : public Engine {
     s.events_committed = s.events_processed = n;
     for (auto& lp : per_lp) lp.processed = lp.committed;
     s.per_lp = std::move(per_lp);
-    // Interrupted: every event before the next one has run (events at its time may have, too).
     s.interrupted = interrupted && !pending_.empty() && pending_.top_time() < end;
     if (s.interrupted) {
       s.gvt_reached = pending_.top_time();
