@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -204,17 +205,25 @@ std::vector<std::string> long_run(const char* mode, const fs::path& out) {
           out.string()};
 }
 
+// That long run, under way: started, its streams open, and a moment into it. Null: it did not
+// start.
+std::optional<Started> under_way(const char* mode, const fs::path& out, const fs::path& dir) {
+  const Started p = start(long_run(mode, out), dir);
+  if (!wait_started(out)) return std::nullopt;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  return p;
+}
+
 TEST(InterruptedRun, SigintAndSigtermStopTheRunCleanlyInEveryMode) {
   for (const char* mode : {"sequential", "lockstep", "optimistic"}) {
     for (const int sig : {SIGINT, SIGTERM}) {
       const std::string what = std::string(mode) + (sig == SIGINT ? " SIGINT" : " SIGTERM");
       TempDir dir;
       const fs::path out = dir.path() / "out";
-      const Started p = start(long_run(mode, out), dir.path());
-      ASSERT_TRUE(wait_started(out)) << what;
-      std::this_thread::sleep_for(std::chrono::milliseconds(300));
-      ::kill(p.pid, sig);
-      EXPECT_EQ(wait_code(p.pid), 128 + sig) << what;
+      const auto p = under_way(mode, out, dir.path());
+      ASSERT_TRUE(p) << what;
+      ::kill(p->pid, sig);
+      EXPECT_EQ(wait_code(p->pid), 128 + sig) << what;
       const std::string err = slurp(dir.path() / "stderr");
       EXPECT_NE(err.find(sig == SIGINT ? "interrupted (SIGINT)" : "interrupted (SIGTERM)"),
                 std::string::npos)
@@ -239,11 +248,10 @@ TEST(InterruptedRun, SigintAndSigtermStopTheRunCleanlyInEveryMode) {
 TEST(InterruptedRun, TheViewerSaysTheRunWasInterrupted) {
   TempDir dir;
   const fs::path out = dir.path() / "out";
-  const Started p = start(long_run("optimistic", out), dir.path());
-  ASSERT_TRUE(wait_started(out));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  ::kill(p.pid, SIGINT);
-  ASSERT_EQ(wait_code(p.pid), 130);
+  const auto p = under_way("optimistic", out, dir.path());
+  ASSERT_TRUE(p);
+  ::kill(p->pid, SIGINT);
+  ASSERT_EQ(wait_code(p->pid), 130);
   const fs::path vdir = dir.path() / "view";
   fs::create_directories(vdir);
   const Started v = start({"view", out.string(), "--port", "0"}, vdir);
@@ -265,12 +273,11 @@ TEST(InterruptedRun, TheViewerSaysTheRunWasInterrupted) {
 TEST(InterruptedRun, ASecondSigintExitsAtOnce) {
   TempDir dir;
   const fs::path out = dir.path() / "out";
-  const Started p = start(long_run("optimistic", out), dir.path());
-  ASSERT_TRUE(wait_started(out));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  ::kill(p.pid, SIGINT);
-  ::kill(p.pid, SIGINT);
-  EXPECT_EQ(wait_code(p.pid), 130);
+  const auto p = under_way("optimistic", out, dir.path());
+  ASSERT_TRUE(p);
+  ::kill(p->pid, SIGINT);
+  ::kill(p->pid, SIGINT);
+  EXPECT_EQ(wait_code(p->pid), 130);
   if (fs::exists(out / "stats.json")) {
     const auto j = nlohmann::json::parse(slurp(out / "stats.json"));
     EXPECT_EQ(j["status"], "interrupted");
