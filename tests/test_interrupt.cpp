@@ -11,6 +11,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -42,27 +43,32 @@ std::size_t lines(const std::string& s) {
   return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n'));
 }
 
-// configs/small.toml run whole, then interrupted from its commit path once a message half way
-// through the mission is committed (so the interrupt lands at a point that depends on the mode and
-// the interleaving, as a Ctrl-C does): the cut run's streams are a non-trivial prefix of the
-// whole run's, cut where its GVT says.
+// configs/small.toml run whole (sequentially: every mode writes the same files), then interrupted
+// from its commit path once a message half way through the mission is committed (so the interrupt
+// lands at a point that depends on the mode and the interleaving, as a Ctrl-C does): the cut
+// run's streams are a non-trivial prefix of the whole run's, cut where its GVT says. Sanitizer
+// builds (UAVWARP_TEST_SEEDS set) run one seed: this was their slowest test with four.
 TEST(InterruptedRun, StreamsArePrefixesOfTheWholeRunUpToTheGvtReached) {
-  for (std::uint64_t seed = 1; seed <= test_seeds(3); ++seed) {
+  const std::uint64_t seeds = std::getenv("UAVWARP_TEST_SEEDS") ? 1 : 3;
+  for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
+    const std::string s = "run.seed=" + std::to_string(seed);
+    const RunOutput whole = run_config(small_config({s, "metrics.mnt=1000"}));
+    const Time end = whole.stats.end_time;
+    EXPECT_FALSE(whole.stats.interrupted);
+    EXPECT_EQ(whole.stats.gvt_reached, end);
+    // Half way through what happens: the mission ends (the last UAV lands) well before the end
+    // time, and the rest of the run goes by in a few GVT rounds.
+    const double active = static_cast<double>(lines(whole.files.at("utility.csv")) - 1);
+    const Time half = std::floor(active / 2);
     for (const Exec& e : kExecs) {
       const std::string what = std::string(e.mode) + " T=" + std::to_string(e.threads) +
                                " K=" + std::to_string(e.lps) + " seed " + std::to_string(seed);
-      const std::vector<std::string> keys = {"run.seed=" + std::to_string(seed),
+      const std::vector<std::string> keys = {s,
                                              std::string("kernel.mode=") + e.mode,
                                              "kernel.threads=" + std::to_string(e.threads),
                                              "kernel.lps=" + std::to_string(e.lps),
                                              "kernel.window=5",
                                              "metrics.mnt=1000"};
-      const RunOutput whole = run_config(small_config(keys));
-      const Time end = whole.stats.end_time;
-      // Half way through what happens: the mission ends (the last UAV lands) well before the
-      // end time, and the rest of the run goes by in a few GVT rounds.
-      const double active = static_cast<double>(lines(whole.files.at("utility.csv")) - 1);
-      const Time half = std::floor(active / 2);
       auto flag = std::make_shared<std::atomic<bool>>(false);
       const RunOutput cut = run_config(small_config(keys), true, [&](RunOptions& o) {
         o.interrupt = flag.get();
@@ -71,8 +77,6 @@ TEST(InterruptedRun, StreamsArePrefixesOfTheWholeRunUpToTheGvtReached) {
         };
       });
       ASSERT_TRUE(cut.stats.interrupted) << what;
-      EXPECT_FALSE(whole.stats.interrupted) << what;
-      EXPECT_EQ(whole.stats.gvt_reached, end) << what;
       const Time g = cut.stats.gvt_reached;
       EXPECT_GE(g, half) << what;  // the message that asked was committed, so below it
       EXPECT_LT(g, end) << what;
