@@ -41,6 +41,8 @@
 #include <string>
 #include <thread>
 #include <toml.hpp>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "command_line.hpp"
@@ -168,7 +170,6 @@ Sweep read_sweep(const std::string& path) {
   return s;
 }
 
-// One run: the overrides on top of the base config.
 // The metrics a sweep reports, with how to read one from a run's Metrics and put it back (a run
 // taken from an earlier sweep).
 struct MetricColumn {
@@ -176,31 +177,27 @@ struct MetricColumn {
   double (*get)(const uavwarp::uav::Metrics&);
   void (*set)(uavwarp::uav::Metrics&, double);
 };
-template <class T>
-T as(double v) {
-  return static_cast<T>(v);
+template <auto Field>
+MetricColumn column(const char* name) {
+  using Value = std::remove_reference_t<decltype(std::declval<uavwarp::uav::Metrics&>().*Field)>;
+  return {name, [](const uavwarp::uav::Metrics& m) { return static_cast<double>(m.*Field); },
+          [](uavwarp::uav::Metrics& m, double v) { m.*Field = static_cast<Value>(v); }};
 }
+using uavwarp::uav::Metrics;
 const std::vector<MetricColumn> kMetrics = {
-    {"asc_seconds", [](const auto& m) { return m.asc; }, [](auto& m, double v) { m.asc = v; }},
-    {"mnt_seconds", [](const auto& m) { return m.mnt; }, [](auto& m, double v) { m.mnt = v; }},
-    {"nt_mean_seconds", [](const auto& m) { return m.nt_mean; },
-     [](auto& m, double v) { m.nt_mean = v; }},
-    {"mission_end_seconds", [](const auto& m) { return m.mission_end; },
-     [](auto& m, double v) { m.mission_end = v; }},
-    {"targets_found", [](const auto& m) { return static_cast<double>(m.targets_found); },
-     [](auto& m, double v) { m.targets_found = as<decltype(m.targets_found)>(v); }},
-    {"targets_emptied", [](const auto& m) { return static_cast<double>(m.targets_emptied); },
-     [](auto& m, double v) { m.targets_emptied = as<decltype(m.targets_emptied)>(v); }},
-    {"utility_total", [](const auto& m) { return m.utility_total; },
-     [](auto& m, double v) { m.utility_total = v; }},
-    {"services", [](const auto& m) { return static_cast<double>(m.services); },
-     [](auto& m, double v) { m.services = as<decltype(m.services)>(v); }},
-    {"collisions", [](const auto& m) { return static_cast<double>(m.collisions); },
-     [](auto& m, double v) { m.collisions = as<decltype(m.collisions)>(v); }},
-    {"uavs_landed", [](const auto& m) { return static_cast<double>(m.uavs_landed); },
-     [](auto& m, double v) { m.uavs_landed = as<decltype(m.uavs_landed)>(v); }},
+    column<&Metrics::asc>("asc_seconds"),
+    column<&Metrics::mnt>("mnt_seconds"),
+    column<&Metrics::nt_mean>("nt_mean_seconds"),
+    column<&Metrics::mission_end>("mission_end_seconds"),
+    column<&Metrics::targets_found>("targets_found"),
+    column<&Metrics::targets_emptied>("targets_emptied"),
+    column<&Metrics::utility_total>("utility_total"),
+    column<&Metrics::services>("services"),
+    column<&Metrics::collisions>("collisions"),
+    column<&Metrics::uavs_landed>("uavs_landed"),
 };
 
+// One run: the overrides on top of the base config.
 struct Job {
   bool twin = false;
   std::size_t point = 0;  // index into the grid points (runs) or twin keys (twins)
@@ -230,9 +227,10 @@ bool load_result(const fs::path& p, const std::string& key, Job& j) {
   if (!fs::is_regular_file(p, ec)) return false;
   std::ifstream in(p, std::ios::binary);
   const nlohmann::json r = nlohmann::json::parse(in, nullptr, false);
-  if (!r.is_object() || r.value("key", "") != key || !r.contains("metrics") ||
-      !r["metrics"].is_object() || !r.contains("events") || !r["events"].is_number_unsigned() ||
-      !r.contains("wall_seconds") || !r["wall_seconds"].is_number())
+  if (!r.is_object() || !r.contains("key") || !r["key"].is_string() || r["key"] != key ||
+      !r.contains("metrics") || !r["metrics"].is_object() || !r.contains("events") ||
+      !r["events"].is_number_unsigned() || !r.contains("wall_seconds") ||
+      !r["wall_seconds"].is_number())
     return false;
   uavwarp::uav::Metrics m;
   for (const auto& c : kMetrics) {

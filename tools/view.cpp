@@ -297,16 +297,19 @@ std::optional<fs::path> inside(const fs::path& root, std::string_view rel) {
   return p;
 }
 
+// What the terminal and the page's banner show: a file that is wrong, one that is required and
+// missing, or one that is fine but has something to say (an interrupted run's stats.json).
+bool worth_saying(const FileCheck& c) {
+  return c.status == "ok" ? c.message != "ok" : c.required || c.status != "missing";
+}
+
 json run_json(const fs::path& dir, const std::vector<FileCheck>& checks) {
   json files = json::object();
   json problems = json::array();
   for (const auto& c : checks) {
     files[c.name] = {
         {"status", c.status}, {"message", c.message}, {"size", c.size}, {"required", c.required}};
-    if (c.status != "ok" && (c.required || c.status != "missing"))
-      problems.push_back(c.name + ": " + c.message);
-    else if (c.name == "stats.json" && c.status == "ok" && c.message != "ok")
-      problems.push_back(c.name + ": " + c.message);  // an interrupted run
+    if (worth_saying(c)) problems.push_back(c.name + ": " + c.message);
   }
   std::error_code ec;
   return {{"dir", fs::absolute(dir, ec).lexically_normal().string()},
@@ -452,7 +455,7 @@ std::vector<FileCheck> check_run_dir(const fs::path& dir, const fs::path& profil
           c.message = "not written by the " + model + " model";
         }
     // An interrupted run wrote its streams up to where it stopped, and no result files.
-    if (j.is_object() && j.value("status", "") == "interrupted") {
+    if (j.is_object() && j.contains("status") && j["status"] == "interrupted") {
       const std::string at = j.contains("gvt_reached") && j["gvt_reached"].is_number()
                                  ? std::to_string(j["gvt_reached"].get<double>())
                                  : std::string("?");
@@ -480,8 +483,7 @@ int view_main(int argc, char** argv) {
   }
   auto checks = check_run_dir(o.dir, o.profile);
   for (const auto& c : checks)
-    if ((c.status != "ok" && (c.required || c.status != "missing")) ||
-        (c.status == "ok" && c.message != "ok"))
+    if (worth_saying(c))
       std::fprintf(stderr, "uavwarp view: %s: %s: %s\n", c.path.string().c_str(), c.status.c_str(),
                    c.message.c_str());
 
