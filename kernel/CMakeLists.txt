@@ -10,6 +10,8 @@ add_library(uavwarp_kernel
   src/sequential.cpp
   src/lockstep.cpp
   src/optimistic.cpp
+  src/segmented.cpp
+  src/checkpoint.cpp
   src/comm/launch.cpp
 )
 add_library(uavwarp::kernel ALIAS uavwarp_kernel)

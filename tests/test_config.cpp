@@ -353,7 +353,8 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
       "[kernel.tuning]\nburst = 3\nbatch = 7\nflush_every = 99\nhint_every = 64\n"
       "ring_slots = 16\nspin = 10\nbarrier_spin = 20\nlead_decrease = 0.75\n"
       "lead_increase = 0.5\nlead_min = 0.5\nlead_max = 8\nbalance_rounds = 32\n"
-      "balance_threshold = 0.2\n");
+      "balance_threshold = 0.2\n"
+      "[checkpoint]\nevery = 250\n");
   const uavwarp::RunOptions o = uavwarp::read_run_options(c);
   const uavwarp::Tuning& t = o.tuning;
   EXPECT_EQ(t.burst, 3u);
@@ -383,6 +384,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_FALSE(o.balance);
   EXPECT_FALSE(o.safe_horizon);
   EXPECT_EQ(o.watchdog_seconds, 5.0);
+  EXPECT_EQ(o.checkpoint_every, 250.0);
   EXPECT_NO_THROW(c.check_unknown());
   EXPECT_EQ(c.listing().find("# default"), std::string::npos) << c.listing();
 }

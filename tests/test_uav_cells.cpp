@@ -35,11 +35,11 @@ RadioSend request(std::uint32_t sender, std::uint32_t seq, Vec3 at,
 
 TEST(UavBroker, DeliversToTheUavsInRadioRangeOnly) {
   std::vector<BrokerRegistration> homes = {
-      {3, {49'700.0, 0.0, 10'000.0}},  // 49,700 ft away horizontally but 50,060 ft in 3D: out
-      {1, {30'000.0, 0.0, 4'000.0}},   // in
-      {2, {60'000.0, 0.0, 4'000.0}},   // out
-      {4, {0.0, -49'900.0, 4'000.0}},  // in, just
-      {0, {0.0, 0.0, 4'000.0}},        // the sender itself: never
+      {3, 0, {49'700.0, 0.0, 10'000.0}},  // 49,700 ft away horizontally but 50,060 ft in 3D: out
+      {1, 0, {30'000.0, 0.0, 4'000.0}},   // in
+      {2, 0, {60'000.0, 0.0, 4'000.0}},   // out
+      {4, 0, {0.0, -49'900.0, 4'000.0}},  // in, just
+      {0, 0, {0.0, 0.0, 4'000.0}},        // the sender itself: never
   };
   // Requests arrive in any order; they are handled by (sender, seq).
   std::vector<RadioSend> reqs = {request(0, 7, {0, 0, 4'000.0}, 2), request(0, 6, {0, 0, 4'000.0}),

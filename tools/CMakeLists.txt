@@ -5,7 +5,7 @@ find_package(CLI11 2 REQUIRED CONFIG)
 
 # The command line as a library (public header include/uavwarp/cli.hpp): run, validate, compare
 # and view over whatever models a main() registers. Installed as uavwarp::cli.
-add_library(uavwarp_cli cli_main.cpp command_line.cpp compare.cpp view.cpp)
+add_library(uavwarp_cli cli_main.cpp checkpoint_dir.cpp command_line.cpp compare.cpp view.cpp)
 add_library(uavwarp::cli ALIAS uavwarp_cli)
 set_target_properties(uavwarp_cli PROPERTIES EXPORT_NAME cli OUTPUT_NAME uavwarp_cli)
 target_include_directories(uavwarp_cli

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <new>
 #include <optional>
@@ -25,9 +26,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "checkpoint_dir.hpp"
 #include "command_line.hpp"
 #include "compare.hpp"
 #include "uavwarp/check.hpp"
+#include "uavwarp/checkpoint.hpp"
 #include "uavwarp/cli.hpp"
 #include "uavwarp/config.hpp"
 #include "uavwarp/digest.hpp"
@@ -48,7 +51,9 @@ using uavwarp::RunError;
 std::string help_text(std::span<const uavwarp::Subcommand> extra) {
   std::string o =
       "usage: uavwarp run CONFIG [options]       run the simulation CONFIG describes\n"
-      "       uavwarp validate CONFIG [options]  check CONFIG, print every effective value\n";
+      "       uavwarp validate CONFIG [options]  check CONFIG, print every effective value\n"
+      "       uavwarp validate OUTDIR            say whether the run in OUTDIR is complete\n"
+      "       uavwarp resume DIR [options]       continue a run from its newest checkpoint\n";
   for (const auto& x : extra) {
     std::string head = "       uavwarp " + x.name + " " + x.arguments;
     head.resize(std::max<std::size_t>(head.size() + 1, 42), ' ');
@@ -137,6 +142,10 @@ constexpr KeyFlag kKeyFlags[] = {
     {"--seed", "run.seed", "S", "random seed (run.seed)"},
     {"--memory-mb", "kernel.memory_mb", "M",
      "memory budget for optimism, 0 = unlimited (kernel.memory_mb)"},
+    {"--checkpoint-every", "checkpoint.every", "SIMTIME",
+     "write a checkpoint every SIMTIME of simulated time, 0 = never (checkpoint.every)"},
+    {"--checkpoint-dir", "checkpoint.dir", "DIR",
+     "where checkpoints go; default OUT/checkpoints (checkpoint.dir)"},
 };
 
 // "--stats-json FILE" and the like: each must name a file.
@@ -203,15 +212,23 @@ struct Checked {
   Config config;
   uavwarp::RunOptions options;
   std::unique_ptr<uavwarp::Model> model;
+  std::string checkpoint_dir;  // checkpoint.dir as given (empty: OUT/checkpoints)
+  unsigned checkpoint_keep = 3;
 };
 
-Checked check(const Args& a, std::span<const uavwarp::ModelFactory> models) {
-  Config config = Config::load(a.config);
-  for (const auto& [assignment, origin] : a.overrides) config.set(assignment, origin);
+Checked check(Config config, const std::vector<std::pair<std::string, std::string>>& overrides,
+              std::span<const uavwarp::ModelFactory> models) {
+  for (const auto& [assignment, origin] : overrides) config.set(assignment, origin);
   uavwarp::RunOptions options = uavwarp::read_run_options(config);
   auto model = uavwarp::make_model(models, config, options);
+  std::string dir = config.get_string("checkpoint.dir", "");
+  const auto keep = static_cast<unsigned>(config.get_int("checkpoint.keep", 3, 1, 1 << 20));
   config.check_unknown();
-  return {std::move(config), options, std::move(model)};
+  return {std::move(config), options, std::move(model), std::move(dir), keep};
+}
+
+Checked check(const Args& a, std::span<const uavwarp::ModelFactory> models) {
+  return check(Config::load(a.config), a.overrides, models);
 }
 
 std::filesystem::path normal(const std::string& p) {
@@ -290,19 +307,54 @@ void check_same_everywhere(uavwarp::Interconnect& ranks, const Checked& c) {
                     "): every process must read the same file with the same options");
 }
 
-int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
-  if (a.check_determinism) {
-    if (g_ranks != nullptr)
-      throw UsageError("--check-determinism runs in one process: start it without mpirun");
-    return check_determinism(a, models);
+// A run to resume (uavwarp resume): its checkpoint directory, manifest and checkpoint.
+struct ResumeFrom {
+  std::string dir;
+  uwckpt::Manifest manifest;
+  uwckpt::Found found;
+};
+
+// Where the checkpoints of this run go (empty: it writes none). A fresh run refuses a directory
+// that holds another run's checkpoints, or this run's (resume those instead): both checked before
+// anything is created.
+std::string checkpoint_dir(const Args& a, const Checked& c, const ResumeFrom* from) {
+  if (from != nullptr) return from->dir;
+  if (!(c.options.checkpoint_every > 0)) return {};
+  if (g_ranks != nullptr) {
+    g_failed_everywhere = true;  // every process reads the same configuration
+    throw ConfigError(
+        "checkpoint.every: checkpoints need a run of one process (start it without mpirun)");
   }
-  Checked c = check(a, models);
+  std::string dir = c.checkpoint_dir;
+  if (dir.empty()) {
+    if (a.out_dir.empty())
+      throw ConfigError(
+          "checkpoint.every: needs --checkpoint-dir DIR (checkpoint.dir), or --out DIR for "
+          "DIR/checkpoints");
+    dir = a.out_dir + "/checkpoints";
+  }
+  const auto m = uwckpt::read_manifest(dir);
+  if (!m) return dir;
+  const std::uint64_t digest = uwckpt::config_digest(c.config.listing());
+  if (m->config_digest != digest)
+    throw ConfigError(dir + " holds the checkpoints of another run (" + uwckpt::manifest_path(dir) +
+                      "): choose another --checkpoint-dir, or remove it");
+  if (!uwckpt::list_checkpoints(dir).empty())
+    throw ConfigError(dir +
+                      " holds checkpoints of this run already: continue it with 'uavwarp "
+                      "resume " +
+                      dir + "', or remove them to start over");
+  return dir;
+}
+
+int execute(const Args& a, Checked& c, const ResumeFrom* from) {
   c.options.progress = !a.quiet;
   c.options.profile_path = a.profile;
   c.options.message_log_path = a.message_log;
   // Across processes rank 0 delivers every committed record and writes every file; the others
   // run their share and create nothing.
   const bool root = g_ranks == nullptr || g_ranks->rank() == 0;
+  const std::string ckpt_dir = checkpoint_dir(a, c, from);
   if (g_ranks != nullptr) {
     // Across processes the twin runs on rank 0 before anything else: beside the run it would take
     // a core from another rank, and after the start-up check the other ranks would wait for it
@@ -360,6 +412,20 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
       if (in_out && !same_file(a.stats_json, own))
         stats_files.push_back(std::make_unique<PendingResultFile>(a.stats_json));
     }
+    if (!ckpt_dir.empty() && from == nullptr) {
+      make_out_dir(ckpt_dir);
+      uwckpt::Manifest m;
+      m.version = uavwarp::kVersion;
+      m.model = std::string(c.model->name());
+      m.config = c.config.listing();
+      m.config_digest = uwckpt::config_digest(m.config);
+      const auto abs = [](const std::string& p) { return p.empty() ? p : normal(p).string(); };
+      m.out_dir = abs(a.out_dir);
+      m.stats_json = abs(a.stats_json);
+      m.profile = abs(a.profile);
+      m.message_log = abs(a.message_log);
+      uwckpt::write_manifest(ckpt_dir, m);
+    }
   } catch (const OutputSetupError&) {
     throw;
   } catch (const uavwarp::OutputError&) {
@@ -368,10 +434,32 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
     throw OutputSetupError(e.what());
   }
 
+  std::optional<uwckpt::Writer> writer;
+  if (!ckpt_dir.empty()) {
+    uavwarp::CheckpointHeader h;
+    h.format = uavwarp::kCheckpointFormat;
+    h.version = uavwarp::kVersion;
+    h.model = std::string(c.model->name());
+    h.config_digest =
+        from != nullptr ? from->manifest.config_digest : uwckpt::config_digest(c.config.listing());
+    h.end_time = c.options.end_time;
+    writer.emplace(ckpt_dir, h, c.checkpoint_keep,
+                   from != nullptr ? from->found.header.sequence + 1 : 1);
+    c.options.on_checkpoint = [w = &*writer](const uavwarp::Checkpoint& cp) { (*w)(cp); };
+  }
+  if (from != nullptr) c.options.resume = &from->found.checkpoint;
+
   try {
     try {
-      c.model->open_outputs(a.out_dir);  // a file it cannot create: OutputError, handled below
+      // A file it cannot create: OutputError, handled below. Resuming, each file is cut back to
+      // the checkpoint's position (CheckpointError when it is not the file the checkpoint knew).
+      if (from != nullptr)
+        c.model->resume_outputs(a.out_dir, from->found.checkpoint.model_outputs);
+      else
+        c.model->open_outputs(a.out_dir);
     } catch (const uavwarp::OutputError&) {
+      throw;
+    } catch (const uavwarp::CheckpointError&) {
       throw;
     } catch (const std::exception& e) {
       throw OutputSetupError(e.what());
@@ -384,11 +472,21 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
     for (auto& f : stats_files) f->commit(json);
     if (!a.quiet) print_summary(stats);
     if (stats.interrupted) {
-      std::fprintf(stderr,
-                   "uavwarp: interrupted (%s) at simulated time %.17g of %.17g: the output files "
-                   "hold every event committed before it, and stats.json says \"status\": "
-                   "\"interrupted\"; no checkpoint was written, so to finish, run it again\n",
-                   interrupt_name(), stats.gvt_reached, stats.end_time);
+      if (writer && !writer->last_path().empty())
+        std::fprintf(stderr,
+                     "uavwarp: interrupted (%s) at simulated time %.17g of %.17g: checkpoint "
+                     "written to %s; the output files hold every event committed before it, and "
+                     "stats.json says \"status\": \"interrupted\"; continue with: uavwarp resume "
+                     "%s\n",
+                     interrupt_name(), stats.gvt_reached, stats.end_time,
+                     writer->last_path().c_str(), ckpt_dir.c_str());
+      else
+        std::fprintf(stderr,
+                     "uavwarp: interrupted (%s) at simulated time %.17g of %.17g: the output "
+                     "files hold every event committed before it, and stats.json says "
+                     "\"status\": \"interrupted\"; no checkpoint was written (--checkpoint-every "
+                     "makes a run resumable), so to finish, run it again\n",
+                     interrupt_name(), stats.gvt_reached, stats.end_time);
       return interrupted_exit_code();
     }
   } catch (const uavwarp::OutputError& e) {
@@ -406,9 +504,143 @@ int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
   return 0;
 }
 
+int run(const Args& a, std::span<const uavwarp::ModelFactory> models) {
+  if (a.check_determinism) {
+    if (g_ranks != nullptr)
+      throw UsageError("--check-determinism runs in one process: start it without mpirun");
+    return check_determinism(a, models);
+  }
+  Checked c = check(a, models);
+  return execute(a, c, nullptr);
+}
+
+// uavwarp resume DIR [--threads T] [--lps K] [--mode M] [--quiet]
+int resume(int argc, char** argv, std::span<const uavwarp::ModelFactory> models) {
+  std::string dir;
+  Args a;
+  a.command = "resume";
+  CLI::App app(
+      "Continue a run from the newest good checkpoint in DIR (its --checkpoint-dir, or the "
+      "output directory holding checkpoints/): the output files are cut back to the "
+      "checkpoint's positions and appended to, and come out as those of a run never stopped.",
+      "uavwarp resume");
+  app.footer(kExitStatus);
+  app.add_option("DIR", dir, "the checkpoint directory, or the run's output directory")->required();
+  for (const KeyFlag& f : kKeyFlags) {
+    const std::string flag = f.flag;
+    if (flag != "--mode" && flag != "--threads" && flag != "--lps") continue;
+    app.add_option_function<std::string>(
+           f.flag,
+           [&a, f](const std::string& v) {
+             a.overrides.emplace_back(std::string(f.key) + "=" + v, f.flag);
+           },
+           f.help)
+        ->type_name(f.value_name)
+        ->trigger_on_parse()
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  }
+  app.add_flag("--quiet", a.quiet, "no progress line and no summary");
+  if (uwcli::parse(app, argc, argv)) return 0;
+  uwcli::require_path(dir, "DIR", app);
+
+  ResumeFrom from;
+  from.dir = dir;
+  auto m = uwckpt::read_manifest(dir);
+  if (!m) {
+    const std::string inner = (std::filesystem::path(dir) / "checkpoints").string();
+    m = uwckpt::read_manifest(inner);
+    if (!m)
+      throw uavwarp::CheckpointError(dir +
+                                     ": not a checkpoint directory (no run.json here or in "
+                                     "checkpoints/): a run writes one with --checkpoint-every");
+    from.dir = inner;
+  }
+  from.manifest = std::move(*m);
+  Checked c = check(Config::parse(from.manifest.config, uwckpt::manifest_path(from.dir)),
+                    a.overrides, models);
+  if (c.model->name() != from.manifest.model)
+    throw uavwarp::CheckpointError(uwckpt::manifest_path(from.dir) + ": a run of model '" +
+                                   from.manifest.model + "', and its configuration builds '" +
+                                   std::string(c.model->name()) + "'");
+  from.found = uwckpt::newest_good(from.dir, from.manifest);
+  for (std::size_t i = 0; i < from.found.skipped.size(); ++i) {
+    // Set aside, so that the checkpoints this run writes are the newest.
+    const std::string& bad = from.found.skipped[i];
+    std::error_code ec;
+    std::filesystem::rename(bad, bad + ".bad", ec);
+    std::fprintf(stderr, "uavwarp: warning: %s; set aside as %s.bad\n",
+                 from.found.reasons[i].c_str(), bad.c_str());
+  }
+  // What a killed run was writing when it died (NAME.tmp.PID) is never read: cleared away.
+  uavwarp::remove_stale_temporaries(from.dir);
+  if (!from.manifest.out_dir.empty()) uavwarp::remove_stale_temporaries(from.manifest.out_dir);
+  a.out_dir = from.manifest.out_dir;
+  a.stats_json = from.manifest.stats_json;
+  a.profile = from.manifest.profile;
+  a.message_log = from.manifest.message_log;
+  if (!a.quiet)
+    std::fprintf(stderr, "uavwarp: resuming from %s (simulated time %.17g of %.17g)\n",
+                 from.found.path.c_str(), from.found.header.time, c.options.end_time);
+  return execute(a, c, &from);
+}
+
+// uavwarp validate OUTDIR: whether the run that wrote OUTDIR is complete. 0 when it is, 1 when
+// it is not (interrupted, killed, or stopped by an output failure).
+int describe_run_dir(const std::string& dir) {
+  const std::string stats = (std::filesystem::path(dir) / "stats.json").string();
+  const std::string ckpt = (std::filesystem::path(dir) / "checkpoints").string();
+  std::optional<uwckpt::Manifest> manifest;
+  try {
+    manifest = uwckpt::read_manifest(ckpt);
+  } catch (const uavwarp::CheckpointError&) {
+  }
+  const bool resumable = manifest && !uwckpt::list_checkpoints(ckpt).empty();
+  const std::string how = resumable ? "; continue it with: uavwarp resume " + ckpt : std::string();
+  std::error_code ec;
+  if (!std::filesystem::exists(stats, ec)) {
+    if (!resumable && !manifest)
+      throw ConfigError(dir +
+                        ": neither a configuration file nor a run's output directory (no "
+                        "stats.json)");
+    std::printf("%s: an unfinished run (no stats.json: still running, or killed)%s\n", dir.c_str(),
+                how.c_str());
+    return 1;
+  }
+  nlohmann::json j;
+  try {
+    std::ifstream in(stats);
+    j = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw ConfigError(stats + ": not readable as JSON (" + e.what() + ")");
+  }
+  const std::string status = j.value("status", std::string());
+  if (status == "complete") {
+    std::printf("%s: a complete run (model %s, mode %s, end time %.17g, fingerprint %s)\n",
+                dir.c_str(), j.value("model", std::string("?")).c_str(),
+                j.value("mode", std::string("?")).c_str(), j.value("end_time", 0.0),
+                j.value("fingerprint", std::string("?")).c_str());
+    return 0;
+  }
+  if (status == "interrupted") {
+    std::printf(
+        "%s: an interrupted run, stopped at simulated time %.17g of %.17g: its files hold "
+        "every event committed before then%s\n",
+        dir.c_str(), j.value("gvt_reached", 0.0), j.value("end_time", 0.0),
+        how.empty() ? "; it wrote no checkpoint, so run it again to finish" : how.c_str());
+    return 1;
+  }
+  if (status == "output_error") {
+    std::printf("%s: a run stopped by an output failure: %s%s\n", dir.c_str(),
+                j.contains("error") ? j["error"].value("message", std::string("?")).c_str() : "?",
+                how.c_str());
+    return 1;
+  }
+  throw ConfigError(stats + ": unknown status '" + status + "'");
+}
+
 int dispatch(int argc, char** argv, std::span<const uavwarp::ModelFactory> models,
              std::span<const uavwarp::Subcommand> extra) {
-  std::string expected = "expected 'run', 'validate', ";
+  std::string expected = "expected 'run', 'validate', 'resume', ";
   for (const auto& x : extra) expected += "'" + x.name + "', ";
   expected += "'compare' or 'view' (see 'uavwarp --help')";
   if (argc < 2) throw UsageError("missing subcommand: " + expected);
@@ -423,11 +655,14 @@ int dispatch(int argc, char** argv, std::span<const uavwarp::ModelFactory> model
   }
   if (command[0] == '-')
     throw UsageError("missing subcommand before '" + std::string(command) + "': " + expected);
+  if (command == "resume") return resume(argc - 1, argv + 1, models);
   if (command != "run" && command != "validate")
     throw UsageError("unknown subcommand '" + std::string(command) + "' (see 'uavwarp --help')");
   const auto a = parse_args(argc - 1, argv + 1);
   if (!a) return 0;
   if (a->command == "validate") {
+    std::error_code ec;
+    if (std::filesystem::is_directory(a->config, ec)) return describe_run_dir(a->config);
     const Checked c = check(*a, models);
     std::fputs(c.config.listing().c_str(), stdout);
     return 0;
@@ -525,6 +760,8 @@ int one_process(int argc, char** argv, std::span<const uavwarp::ModelFactory> mo
   } catch (const UsageError& e) {
     return fail(2, e.what());
   } catch (const ConfigError& e) {
+    return fail(2, e.what());
+  } catch (const uavwarp::CheckpointError& e) {
     return fail(2, e.what());
   } catch (const RunError& e) {
     return fail(3, e.what());

@@ -268,22 +268,6 @@ bool twin_independent(const std::string& key) {
          key.rfind("output.", 0) == 0 || key == "metrics.mnt";
 }
 
-// A sweep killed while it wrote a result leaves its temporary file (NAME.tmp.PID, from
-// write_file_atomically); one whose process is gone is removed. (A sweep still running into the
-// same directory keeps its own.)
-void remove_stale_temporaries(const fs::path& dir) {
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const std::string name = e.path().filename().string();
-    const auto at = name.rfind(".tmp.");
-    if (at == std::string::npos) continue;
-    char* end = nullptr;
-    const long pid = std::strtol(name.c_str() + at + 5, &end, 10);
-    if (pid <= 0 || *end != '\0') continue;
-    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove(e.path(), ec);
-  }
-}
-
 // persist: take the results from an earlier sweep when they are there, keep them when not.
 void run_job(const Sweep& s, Job& j, bool persist = true) {
   try {
@@ -484,7 +468,8 @@ int sweep(const Args& a) {
   std::error_code ec;
   fs::create_directories(s.out / "runs", ec);
   if (ec) throw std::runtime_error(s.out.string() + ": cannot create directory: " + ec.message());
-  remove_stale_temporaries(s.out / "runs");
+  // A sweep killed while it wrote a result leaves its temporary file.
+  uavwarp::remove_stale_temporaries((s.out / "runs").string());
 
   std::vector<Job> twins, runs;
   for (std::size_t k = 0; k < twin_keys.size(); ++k)

@@ -5,10 +5,13 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "time_limits.hpp"
+#include "uavwarp/checkpoint.hpp"
 #include "uavwarp/digest.hpp"
 #include "uavwarp/model.hpp"
 #include "uavwarp/output.hpp"
@@ -26,6 +29,19 @@ struct MessageLogRecord {
   std::uint16_t unused = 0;
 };
 static_assert(sizeof(MessageLogRecord) == 16);
+
+class CommitSink;
+class ProfileWriter;
+
+// What a segment of a run in segments (run_segmented) leaves for the next one, or for the
+// checkpoint between them: every actor's fingerprint words and the pending events, in key order.
+struct SegmentOut {
+  std::vector<std::uint64_t> fingerprint;
+  std::vector<PendingEvent> pending;
+  // An interrupt ended the segment early at this clean cut (everything below it committed, nothing
+  // at or above it run); kInf: it ran to its end.
+  Time cut = kInf;
+};
 
 struct Setup {
   Model& model;
@@ -45,7 +61,34 @@ struct Setup {
   }
   unsigned rank_of_lp(LpId l) const { return global_worker_of_lp(l) / threads; }
   bool local(ActorId a) const { return rank_of_lp(lp_of[a]) == rank; }
+  // The whole run's end (options.end_time is the segment's in a run in segments).
+  Time run_end = 0;
+  // A run in segments: the executor starts from `start` (its pending events and fingerprint
+  // words; the actors are restored already) instead of init(), delivers through `sink` and
+  // `profile`, which outlive it, never finishes the model, and fills `out`. Null: a whole run.
+  const Checkpoint* start = nullptr;
+  SegmentOut* out = nullptr;
+  CommitSink* sink = nullptr;
+  ProfileWriter* profile = nullptr;
 };
+
+// A pending event put back into a pending set, from a pool's allocate(payload bytes).
+template <class Allocate>
+Event* make_event(const PendingEvent& p, Allocate&& allocate) {
+  Event* e = allocate(p.payload.size());
+  e->key_ = p.key;
+  e->dst_ = p.dst;
+  e->type_ = p.type;
+  e->digest_ = p.digest;
+  e->size_ = static_cast<std::uint32_t>(p.payload.size());
+  e->flags_ = 0;
+  e->round_ = 0;
+  if (!p.payload.empty()) std::memcpy(e->payload_data(), p.payload.data(), p.payload.size());
+  return e;
+}
+PendingEvent to_pending(const Event& e);
+// Key order, then destination: the same list in every mode.
+void sort_pending(std::vector<PendingEvent>& v);
 
 Setup prepare(Model& model, const RunOptions& options);
 
@@ -79,6 +122,11 @@ class Fingerprint {
   void set(std::size_t actor, std::uint64_t digest, std::uint64_t count) noexcept {
     per_actor_[actor] = {digest, count};
   }
+  // From words() of another run's (a checkpoint's): that many actors' entries.
+  void load(std::span<const std::uint64_t> w) noexcept {
+    for (std::size_t a = 0; a < per_actor_.size() && 2 * a + 1 < w.size(); ++a)
+      per_actor_[a] = {w[2 * a], w[2 * a + 1]};
+  }
   std::uint64_t combine(std::uint64_t model_digest) const noexcept {
     Digest d;
     for (std::size_t a = 0; a < per_actor_.size(); ++a)
@@ -98,7 +146,8 @@ class Fingerprint {
 // executor when an output has failed, so that the run stops.
 class CommitSink {
  public:
-  CommitSink(Model& model, const RunOptions& options);
+  // resume_at: the message log's size at the checkpoint a run resumes from (null: a new log).
+  CommitSink(Model& model, const RunOptions& options, const std::uint64_t* resume_at = nullptr);
   CommitSink(const CommitSink&) = delete;
   CommitSink& operator=(const CommitSink&) = delete;
   void deliver(const OutputRecord& r);
@@ -110,6 +159,11 @@ class CommitSink {
   // model close its streams (Model::interrupted); throws OutputError if any output failed.
   void interrupt_model(Time gvt);
   void throw_if_failed() const { model_.output_status().throw_if_failed(); }
+  // At a checkpoint: the message log flushed to disk; returns its size.
+  std::uint64_t checkpoint() {
+    log_.sync();
+    return log_.is_open() ? log_.size() : 0;
+  }
 
  private:
   Model& model_;
@@ -145,6 +199,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0);
 RunStats run_sequential(Setup& setup);
 RunStats run_lockstep(Setup& setup);
 RunStats run_optimistic(Setup& setup);
+// RunOptions::checkpoint_every or resume: segments of the chosen mode, checkpoints between them.
+RunStats run_segmented(Setup& setup);
 
 // Fills the fields common to all modes.
 void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::time_point t0);

@@ -42,6 +42,18 @@ class LockstepWorker final : public Engine {
   }
 
   void init_actor(ActorId a);
+  // Resuming: one pending event of the checkpoint, for an LP of this worker.
+  void inject(const PendingEvent& p) {
+    heap_.push(make_event(p, [&](std::size_t n) { return pool_.allocate(n); }));
+  }
+  // A run in segments: hands over the pending events (every send is in the heaps by now).
+  void collect(std::vector<PendingEvent>& out) {
+    while (!heap_.empty()) {
+      Event* e = heap_.pop();
+      out.push_back(to_pending(*e));
+      pool_.release(e);
+    }
+  }
   void run();
   void release_all();
   // Moves what the other workers sent this worker into its pending set.
@@ -148,7 +160,7 @@ void LockstepWorker::process_window(Time window_end) {
 void LockstepWorker::run() {
   const Time end = sh_.setup.options.end_time;
   const Time la = sh_.setup.model.lookahead();
-  Progress progress(id_ == 0 && sh_.setup.options.progress, "lockstep", end);
+  Progress progress(id_ == 0 && sh_.setup.options.progress, "lockstep", sh_.setup.run_end);
   Time window_start = -kInf;  // the first window starts at the earliest initial event
   for (;;) {
     // Phase 1: agree on the window. Everyone reads the mins published before the last barrier.
@@ -224,7 +236,8 @@ RunStats run_lockstep(Setup& setup) {
                    std::string(setup.model.name()) + "' declares " + std::to_string(la) +
                    " (use --mode optimistic or sequential)");
   const auto t0 = std::chrono::steady_clock::now();
-  CommitSink sink(setup.model, setup.options);
+  std::optional<CommitSink> own;
+  CommitSink& sink = setup.sink != nullptr ? *setup.sink : own.emplace(setup.model, setup.options);
   LockstepShared sh(setup, sink);
   for (unsigned w = 0; w < setup.threads; ++w) {
     sh.workers.push_back(std::make_unique<LockstepWorker>(sh, w));
@@ -233,8 +246,14 @@ RunStats run_lockstep(Setup& setup) {
   sh.worker_of_lp.resize(setup.lps);
   for (LpId l = 0; l < setup.lps; ++l)
     sh.worker_of_lp[l] = static_cast<unsigned>(std::uint64_t{l} * setup.threads / setup.lps);
-  for (ActorId a = 0; a < setup.actors.size(); ++a)
-    sh.workers[sh.worker_of_lp[setup.lp_of[a]]]->init_actor(a);
+  if (const Checkpoint* start = setup.start) {
+    for (const PendingEvent& p : start->pending)
+      sh.workers[sh.worker_of_lp[setup.lp_of[p.dst]]]->inject(p);
+    sh.fp.load(start->fingerprint);
+  } else {
+    for (ActorId a = 0; a < setup.actors.size(); ++a)
+      sh.workers[sh.worker_of_lp[setup.lp_of[a]]]->init_actor(a);
+  }
   for (auto& w : sh.workers) w->take_inbound();  // initial sends may cross workers
   for (auto& w : sh.workers)
     if (w->error_) throw RunError(w->error_->second);
@@ -242,6 +261,9 @@ RunStats run_lockstep(Setup& setup) {
     std::vector<std::jthread> threads;
     for (auto& w : sh.workers) threads.emplace_back([wp = w.get()] { wp->run(); });
   }
+  SegmentOut* out = setup.out;
+  if (out != nullptr && !sh.failure)
+    for (auto& w : sh.workers) w->collect(out->pending);
   for (auto& w : sh.workers) w->release_all();
   if (sh.failure) throw RunError(*sh.failure);
   sink.throw_if_failed();
@@ -253,6 +275,15 @@ RunStats run_lockstep(Setup& setup) {
   s.per_lp = sh.per_lp;
   for (auto& l : s.per_lp) l.processed = l.committed;
   s.gvt_rounds = sh.windows;
+  if (out != nullptr) {  // a run in segments: the model is finished by it
+    const auto w = sh.fp.words();
+    out->fingerprint.assign(w.begin(), w.end());
+    if (interrupted) out->cut = sh.interrupted_at;
+    sort_pending(out->pending);
+    s.interrupted = interrupted;
+    finish_stats(s, setup, t0);
+    return s;
+  }
   if (interrupted) {
     s.interrupted = true;
     s.gvt_reached = sh.interrupted_at;

@@ -181,6 +181,16 @@ RunStats run_optimistic(Setup& setup) {
   if (cluster.sh.failure) throw RunError(*cluster.sh.failure);
   RunStats s = cluster.stats();
   if (setup.ranks > 1) return finish_across_processes(cluster, setup, std::move(s), t0);
+  if (SegmentOut* out = setup.out) {  // a run in segments: the model is finished by it
+    const auto w = cluster.sh.fp.words();
+    out->fingerprint.assign(w.begin(), w.end());
+    out->pending = cluster.take_pending();
+    const Time cut = cluster.sh.cut_end.load(std::memory_order_relaxed);
+    if (cluster.sh.cut_published.load(std::memory_order_relaxed) && cut < setup.options.end_time)
+      out->cut = cut;
+    finish_stats(s, setup, t0);
+    return s;
+  }
   if (cluster.sh.interrupted_at < setup.options.end_time) {
     s.interrupted = true;
     s.gvt_reached = cluster.sh.interrupted_at;

@@ -1,6 +1,9 @@
 #include "uavwarp/output.hpp"
 
+#include "uavwarp/checkpoint.hpp"
+
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -8,6 +11,7 @@
 #include <cerrno>
 #include <cstdarg>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -40,9 +44,8 @@ std::string temp_name(const std::string& path) {
 
 void sync_parent(const std::string& path) {
   // Makes the rename itself durable; a failure here loses nothing already renamed.
-  std::string dir = std::filesystem::path(path).parent_path().string();
-  if (dir.empty()) dir = ".";
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  const int fd = ::open(parent.empty() ? "." : parent.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (fd < 0) return;
   (void)::fsync(fd);
   ::close(fd);
@@ -119,6 +122,56 @@ void OutputStream::open(const std::string& path, OutputStatus& status) {
   buf_.reserve(kBuffer);
   ends_.clear();
   ends_.reserve(kBuffer / 16);
+}
+
+void OutputStream::reopen(const std::string& path, std::uint64_t size, OutputStatus& status) {
+  close();
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT)
+      throw CheckpointError(path + ": missing: the checkpoint was taken with " +
+                            std::to_string(size) +
+                            " bytes of it (resume into the output "
+                            "directory the run wrote)");
+    throw OutputError(OutputFailure{path, 0, errno, "open"});
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw OutputError(OutputFailure{path, 0, err, "stat"});
+  }
+  if (static_cast<std::uint64_t>(st.st_size) < size) {
+    ::close(fd);
+    throw CheckpointError(path + ": holds " + std::to_string(st.st_size) +
+                          " bytes, fewer than the " + std::to_string(size) +
+                          " the checkpoint recorded: it is not the file the checkpoint was taken "
+                          "with");
+  }
+  if (::ftruncate(fd, static_cast<off_t>(size)) != 0 ||
+      ::lseek(fd, static_cast<off_t>(size), SEEK_SET) < 0) {
+    const int err = errno;
+    ::close(fd);
+    throw OutputError(OutputFailure{path, size, err, "cut back to byte " + std::to_string(size)});
+  }
+  fd_ = fd;
+  path_ = path;
+  status_ = &status;
+  failed_ = false;
+  base_ = size;
+  buf_.clear();
+  buf_.reserve(kBuffer);
+  ends_.clear();
+  ends_.reserve(kBuffer / 16);
+}
+
+bool OutputStream::sync() noexcept {
+  if (fd_ < 0 || !flush()) return !failed_;
+  if (::fdatasync(fd_) != 0) {
+    fail("fdatasync", base_, errno);
+    return false;
+  }
+  return true;
 }
 
 void OutputStream::fail(const std::string& operation, std::uint64_t offset, int error) noexcept {
@@ -258,6 +311,24 @@ bool write_file_atomically(const std::string& path, std::string_view text,
   } catch (...) {
     status.report(OutputFailure{path, 0, ENOMEM, "write"});
     return false;
+  }
+}
+
+void remove_stale_temporaries(const std::string& dir) noexcept {
+  try {
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+      const std::string name = e.path().filename().string();
+      const auto at = name.rfind(".tmp.");
+      if (at == std::string::npos) continue;
+      char* end = nullptr;
+      const long pid = std::strtol(name.c_str() + at + 5, &end, 10);
+      if (pid <= 0 || *end != '\0') continue;
+      if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)
+        std::filesystem::remove(e.path(), ec);
+    }
+  } catch (...) {
+    // Out of memory listing a directory: the files stay, and nothing reads them.
   }
 }
 

@@ -79,6 +79,9 @@ RunOptions read_run_options(Config& c) {
   o.balance = c.get_bool("kernel.balance", o.balance);
   o.safe_horizon = c.get_bool("kernel.safe_horizon", o.safe_horizon);
   read_tuning(c, o.tuning);
+  // [checkpoint]: the interval here; where they go (dir) and how many are kept (keep) are the
+  // front end's.
+  o.checkpoint_every = c.get_double("checkpoint.every", 0.0, 0.0, 1e300);
   return o;
 }
 

@@ -143,15 +143,21 @@ Setup prepare(Model& model, const RunOptions& options) {
     a->saved_epoch_ = ~std::uint64_t{0};
   }
   s.message_log = !options.message_log_path.empty() || bool(options.on_committed_message);
+  s.run_end = options.end_time;
   return s;
 }
 
-CommitSink::CommitSink(Model& model, const RunOptions& options) : model_(model) {
+CommitSink::CommitSink(Model& model, const RunOptions& options, const std::uint64_t* resume_at)
+    : model_(model) {
   if (options.on_committed_message) on_message_ = &options.on_committed_message;
   const std::string& path = options.message_log_path;
   // Across processes only rank 0 delivers; the others ship their records to it.
   if (path.empty() || (options.interconnect != nullptr && options.interconnect->rank() != 0))
     return;
+  if (resume_at != nullptr) {
+    log_.reopen(path, *resume_at, model.output_status());
+    return;
+  }
   log_.open(path, model.output_status());
   log_.record(std::string_view("time,sender,receiver,type\n"));
 }
@@ -257,6 +263,8 @@ void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::ti
 
 RunStats run(Model& model, const RunOptions& options) {
   detail::Setup setup = detail::prepare(model, options);
+  if (options.checkpoint_every > 0 || options.resume != nullptr)
+    return detail::run_segmented(setup);
   switch (options.mode) {
     case Mode::sequential:
       return detail::run_sequential(setup);

@@ -31,17 +31,23 @@ class SequentialEngine final : public Engine {
     const auto actors = setup_.actors;
     Context ctx(*this, static_cast<ActorId>(actors.size()));
     pending_.reserve(actors.size() * 2);
-    for (ActorBase* a : actors) {
-      const EventKey init_key{0.0, 0, a->id(), 0};
-      current_ = &init_key;
-      current_actor_ = a->id();
-      ctx.bind(*a, init_key);
-      a->init(ctx);
-    }
     Fingerprint fp(actors.size());
+    if (const Checkpoint* start = setup_.start) {
+      for (const PendingEvent& p : start->pending)
+        pending_.push(make_event(p, [&](std::size_t n) { return pool_.allocate(n); }));
+      fp.load(start->fingerprint);
+    } else {
+      for (ActorBase* a : actors) {
+        const EventKey init_key{0.0, 0, a->id(), 0};
+        current_ = &init_key;
+        current_actor_ = a->id();
+        ctx.bind(*a, init_key);
+        a->init(ctx);
+      }
+    }
     std::vector<LpStats> per_lp(setup_.lps);
     const Time end = setup_.options.end_time;
-    Progress progress(setup_.options.progress, "sequential", end);
+    Progress progress(setup_.options.progress, "sequential", setup_.run_end);
     std::uint64_t n = 0;
     bool interrupted = false;
     Time last = -kInf;
@@ -82,6 +88,19 @@ class SequentialEngine final : public Engine {
     for (auto& lp : per_lp) lp.processed = lp.committed;
     s.per_lp = std::move(per_lp);
     s.interrupted = interrupted && !pending_.empty() && pending_.top_time() < end;
+    if (SegmentOut* out = setup_.out) {  // a run in segments: the model is finished by it
+      const auto w = fp.words();
+      out->fingerprint.assign(w.begin(), w.end());
+      if (s.interrupted) out->cut = pending_.top_time();
+      while (!pending_.empty()) {
+        Event* e = pending_.pop();
+        out->pending.push_back(to_pending(*e));
+        pool_.release(e);
+      }
+      sort_pending(out->pending);
+      finish_stats(s, setup_, t0);
+      return s;
+    }
     if (s.interrupted) {
       s.gvt_reached = pending_.top_time();
       sink_.interrupt_model(s.gvt_reached);
@@ -110,7 +129,8 @@ class SequentialEngine final : public Engine {
 }  // namespace
 
 RunStats run_sequential(Setup& setup) {
-  CommitSink sink(setup.model, setup.options);
+  std::optional<CommitSink> own;
+  CommitSink& sink = setup.sink != nullptr ? *setup.sink : own.emplace(setup.model, setup.options);
   SequentialEngine engine(setup, sink);
   return engine.run();
 }

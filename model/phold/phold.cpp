@@ -1,5 +1,7 @@
 #include "phold/phold.hpp"
 
+#include "uavwarp/checkpoint.hpp"
+
 #include <cereal/types/vector.hpp>
 #include <cerrno>
 #include <cstring>
@@ -191,6 +193,21 @@ void PholdModel::open_outputs(const std::string& out_dir) {
   const std::string path = out_dir + "/phold-trace.csv";
   trace_.open(path, output_status());
   trace_.record(std::string_view("time,actor,hops,next\n"));
+}
+
+std::vector<std::byte> PholdModel::checkpoint_outputs() {
+  trace_.sync();
+  const std::uint64_t size = trace_.is_open() ? trace_.size() : 0;
+  const auto* p = reinterpret_cast<const std::byte*>(&size);
+  return {p, p + sizeof size};
+}
+
+void PholdModel::resume_outputs(const std::string& out_dir, std::span<const std::byte> saved) {
+  std::uint64_t size = 0;
+  if (saved.size() != sizeof size) throw CheckpointError("the checkpoint's PHOLD state is corrupt");
+  std::memcpy(&size, saved.data(), sizeof size);
+  if (!params_.trace || out_dir.empty()) return;
+  trace_.reopen(out_dir + "/phold-trace.csv", size, output_status());
 }
 
 void PholdModel::on_commit(const OutputRecord& r) {

@@ -61,6 +61,10 @@ class PholdModel final : public Model {
   void on_commit(const OutputRecord& r) override;
   std::uint64_t finish() override;
   void interrupted(Time) override { trace_.close(); }
+  // Its only commit-side state is the trace's size.
+  bool resumable() const override { return true; }
+  std::vector<std::byte> checkpoint_outputs() override;
+  void resume_outputs(const std::string& out_dir, std::span<const std::byte> saved) override;
 
   const Params& params() const { return params_; }
   // Sum over actors of events received (a check on the final state).

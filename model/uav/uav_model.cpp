@@ -135,6 +135,11 @@ void UavModel::open_outputs(const std::string& out_dir) {
   collector_->open(out_dir, output_status());
 }
 
+void UavModel::resume_outputs(const std::string& out_dir, std::span<const std::byte> saved) {
+  out_dir_ = out_dir;
+  collector_->resume(out_dir, saved, output_status());
+}
+
 double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   Params twin = p;
   twin.targets.count = 0;
@@ -147,6 +152,9 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   o.message_log_path.clear();
   o.on_committed_message = nullptr;  // the twin's messages are not the reported run's
   o.interconnect = nullptr;          // nor is it spread over the processes of the main run
+  o.checkpoint_every = 0;            // nor checkpointed or resumed with it
+  o.on_checkpoint = nullptr;
+  o.resume = nullptr;
   // An interrupt during the twin stops it (a partial twin has no mean navigation time).
   if (o.stop == nullptr) o.stop = o.interrupt;
   o.interrupt = nullptr;

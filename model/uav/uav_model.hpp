@@ -55,6 +55,9 @@ class UavModel final : public Model {
   void on_commit(const OutputRecord& record) override;
   std::uint64_t finish() override;
   void interrupted(Time gvt) override;
+  bool resumable() const override { return true; }
+  std::vector<std::byte> checkpoint_outputs() override { return collector_->checkpoint(); }
+  void resume_outputs(const std::string& out_dir, std::span<const std::byte> saved) override;
   // The message counters of the actors built here, summed (ActorTotals' bytes).
   std::vector<std::byte> final_share() const override;
   // Adds one process's share; once any is absorbed, finish() reads the shares' sum, which must

@@ -47,6 +47,12 @@ class Digest {
     return add(static_cast<std::uint64_t>(bytes.size()));
   }
   constexpr std::uint64_t value() const noexcept { return h_; }
+  // The value is the whole state: a digest saved as value() (a checkpoint) goes on from there.
+  static constexpr Digest resume(std::uint64_t value) noexcept {
+    Digest d;
+    d.h_ = value;
+    return d;
+  }
 
  private:
   static constexpr std::uint64_t kInit = 0x243f6a8885a308d3ULL;

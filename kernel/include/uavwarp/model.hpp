@@ -92,6 +92,21 @@ class Model {
   // they would describe a run that did not happen.
   virtual void interrupted(Time gvt) { (void)gvt; }
 
+  // ---- Checkpoints (uavwarp/checkpoint.hpp) ----
+  // A model that can be checkpointed says so: its commit-side state (what on_commit accumulated)
+  // and its files' positions can be saved and taken back. Checkpointing another is refused.
+  virtual bool resumable() const { return false; }
+  // At a checkpoint, on the thread that delivers committed output: flushes the model's files to
+  // disk and returns its commit-side state and each file's size, as bytes.
+  virtual std::vector<std::byte> checkpoint_outputs() { return {}; }
+  // Instead of open_outputs() when a run resumes: takes that state back, cuts each file back to
+  // its size then (OutputStream::reopen) and appends from there. Throws CheckpointError when a
+  // file is missing or shorter: it is not the one the checkpoint was taken with.
+  virtual void resume_outputs(const std::string& out_dir, std::span<const std::byte> saved) {
+    (void)out_dir;
+    (void)saved;
+  }
+
   // ---- A run spread over processes (MPI ranks; kernel/README.md, "Ranks") ----
   // How many actors the model has, known before any is built: the kernel partitions them across
   // the processes first. 0 (the default): the model builds all of them anyway, and the kernel

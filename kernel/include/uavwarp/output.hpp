@@ -70,6 +70,11 @@ class OutputStream {
   // Creates or truncates `path`. Throws OutputError when it cannot (before the run, so nothing
   // is lost): the status is only for failures once the run is going.
   void open(const std::string& path, OutputStatus& status);
+  // Resuming from a checkpoint: opens the existing `path`, cuts it back to `size` bytes (the
+  // records after them were written past the checkpoint) and appends from there. Throws
+  // CheckpointError (uavwarp/checkpoint.hpp) when the file is missing or holds fewer bytes: it is
+  // not the one the checkpoint was taken with; OutputError when it cannot be opened for writing.
+  void reopen(const std::string& path, std::uint64_t size, OutputStatus& status);
   bool is_open() const noexcept { return fd_ >= 0; }
   bool failed() const noexcept { return failed_; }
   const std::string& path() const noexcept { return path_; }
@@ -89,6 +94,9 @@ class OutputStream {
   void patch(std::uint64_t offset, std::span<const std::byte> bytes) noexcept;
   // Writes what is buffered; true if the file is good.
   bool flush() noexcept;
+  // Flushes and makes the data durable (fdatasync): at a checkpoint, so that the file holds at
+  // least the size the checkpoint records, whatever happens to the process or the machine.
+  bool sync() noexcept;
   // Flushes and closes (reporting a failed close); cut back to whole records on failure.
   void close() noexcept;
 
@@ -111,6 +119,11 @@ class OutputStream {
 // returned.
 bool write_file_atomically(const std::string& path, std::string_view text,
                            OutputStatus& status) noexcept;
+
+// A process killed while it wrote a file atomically leaves the temporary (NAME.tmp.PID); the
+// next one into the directory (a resumed run, a sweep continued) removes those whose process is
+// gone. A process still running keeps its own.
+void remove_stale_temporaries(const std::string& dir) noexcept;
 
 // printf onto the end of a string: small result files are built whole, then written atomically.
 void append_format(std::string& out, const char* format, ...) __attribute__((format(printf, 2, 3)));

@@ -15,6 +15,8 @@
 
 namespace uavwarp {
 
+struct Checkpoint;
+
 enum class Mode { sequential, lockstep, optimistic };
 enum class Partitioning { block, round_robin, model };
 
@@ -69,6 +71,16 @@ struct RunOptions {
   // Model::interrupted() instead of finish(), and run() returns with RunStats::interrupted set
   // and gvt_reached that time. Null: never. A run across processes ignores it.
   const std::atomic<bool>* interrupt = nullptr;
+  // Checkpoints (uavwarp/checkpoint.hpp; one process only): with checkpoint_every > 0 the run
+  // stops at every multiple of it below end_time, where everything below is committed and
+  // nothing at or above has run, hands on_checkpoint the run's state there, and goes on. An
+  // interrupt then ends the run at the next such point in every mode (not at GVT) and hands that
+  // one on too, so that it can be resumed. Results are those of a run without checkpoints.
+  Time checkpoint_every = 0;
+  std::function<void(const Checkpoint&)> on_checkpoint;
+  // Start from this checkpoint instead of from init() (the model built as for the run that took
+  // it, Model::resume_outputs() called instead of open_outputs()). Any mode, threads and LPs.
+  const Checkpoint* resume = nullptr;
   // Reporting.
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none

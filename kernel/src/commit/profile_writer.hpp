@@ -26,12 +26,24 @@ struct ProfileRow {
 
 class ProfileWriter {
  public:
-  ProfileWriter(const std::string& path, OutputStatus& status) {
+  // resume_at: the file's size at the checkpoint a run resumes from (null: a new file).
+  ProfileWriter(const std::string& path, OutputStatus& status,
+                const std::uint64_t* resume_at = nullptr) {
     if (path.empty()) return;
+    if (resume_at != nullptr) {
+      f_.reopen(path, *resume_at, status);
+      return;
+    }
     f_.open(path, status);
     f_.record(std::string_view(
         "round,wall_s,gvt,kind,id,worker,lvt,processed,committed,rolled_back,rollbacks\n"));
   }
+  // At a checkpoint: flushed to disk; returns the file's size.
+  std::uint64_t checkpoint() {
+    f_.sync();
+    return f_.is_open() ? f_.size() : 0;
+  }
+
   // Writes, in (round, worker, LP) order, the rows of rounds up to `upto`; keeps the rest for
   // later, since a worker's rows for a round may arrive a pass after another worker's.
   void write(std::vector<ProfileRow>& rows, std::uint64_t upto) {

@@ -6,7 +6,9 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "executor.hpp"
@@ -19,7 +21,9 @@ namespace uavwarp::detail::optimistic {
 // Shared state, workers and their LPs for one run; the initial events are sent on construction.
 class Cluster {
  public:
-  explicit Cluster(Setup& setup) : sink(setup.model, setup.options), sh(setup) {
+  explicit Cluster(Setup& setup)
+      : sink(setup.sink != nullptr ? *setup.sink : own_sink_.emplace(setup.model, setup.options)),
+        sh(setup) {
     sh.t0 = std::chrono::steady_clock::now();
     for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));
     sh.worker_of_lp = std::vector<std::atomic<unsigned>>(setup.lps);
@@ -34,9 +38,33 @@ class Cluster {
       sh.worker_of_lp[l].store(w, std::memory_order_relaxed);
       if (here) workers[w]->add_lp(sh.lp_store.back().get());
     }
-    for (ActorId a = 0; a < setup.actors.size(); ++a)
-      if (setup.local(a)) workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
+    if (const Checkpoint* start = setup.start) {  // a run in segments (one process)
+      for (const PendingEvent& p : start->pending)
+        workers[sh.worker_of_lp[setup.lp_of[p.dst]].load()]->inject(p);
+      sh.fp.load(start->fingerprint);
+    } else {
+      for (ActorId a = 0; a < setup.actors.size(); ++a)
+        if (setup.local(a)) workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
+    }
     for (auto& w : workers) w->flush_sends();
+  }
+
+  // A run in segments, after the workers have stopped: every pending positive that no
+  // anti-message cancels, in key order, handed back to the pools.
+  std::vector<PendingEvent> take_pending() {
+    for (auto& w : workers) w->flush_sends();
+    std::vector<Event*> all;
+    for (auto& w : workers) w->take_leftovers(all);
+    std::unordered_set<const Event*> cancelled;
+    for (const Event* e : all)
+      if (e->flags_ & Event::kAnti) cancelled.insert(e->twin());
+    std::vector<PendingEvent> out;
+    for (Event* e : all)
+      if (!(e->flags_ & (Event::kAnti | Event::kCancelled)) && !cancelled.contains(e))
+        out.push_back(to_pending(*e));
+    for (Event* e : all) workers[0]->release(e);
+    sort_pending(out);
+    return out;
   }
   Cluster(const Cluster&) = delete;
   Cluster& operator=(const Cluster&) = delete;
@@ -101,7 +129,12 @@ class Cluster {
 
   // This process's traffic with the others (RankStats' message and byte counts), after the run.
   RankStats remote;
-  CommitSink sink;
+
+ private:
+  std::optional<CommitSink> own_sink_;  // a whole run's; a run in segments shares one
+
+ public:
+  CommitSink& sink;
   Shared sh;
   std::vector<std::unique_ptr<Worker>> workers;
 };

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -34,13 +35,15 @@ class CommitThread {
         // Rank 0 merges its workers' output and every other process's, as one source each.
         sources_(locals_ + (ic_ != nullptr && root_ ? sh.setup.ranks - 1 : 0)),
         merger_(sources_),
-        profile_(root_ ? sh.setup.options.profile_path : std::string(),
-                 sh.setup.model.output_status()),
+        own_profile_(
+            root_ && sh.setup.profile == nullptr ? sh.setup.options.profile_path : std::string(),
+            sh.setup.model.output_status()),
+        profile_(sh.setup.profile != nullptr ? *sh.setup.profile : own_profile_),
         latest_gvt_(sources_, -kInf),
         latest_round_(sources_, 0),
         remote_final_(sources_ - locals_, false),
         remote_counts_(sources_ - locals_),
-        progress_(sh.setup.options.progress && root_, "optimistic", sh.setup.options.end_time) {}
+        progress_(sh.setup.options.progress && root_, "optimistic", sh.setup.run_end) {}
 
   void run_until_workers_finish() {
     loop();
@@ -195,11 +198,32 @@ class CommitThread {
     if (!sh_.failed() && stop_requested(sh_.setup.options)) sh_.fail(kStoppedMessage);
     // Interrupted: everything below the bound is delivered; stop the workers, deliver no more.
     // (A run across processes ignores it: its processes would have to agree on the bound.)
-    if (!sh_.failed() && ic_ == nullptr && interrupt_requested(sh_.setup.options) &&
-        bound < sh_.setup.options.end_time) {
-      sh_.interrupted_at = std::max(bound, 0.0);
-      sh_.stop.store(true, std::memory_order_release);
+    // A run in segments ends its segment early at a clean cut instead (Shared::cut_requested).
+    if (!sh_.failed() && ic_ == nullptr && interrupt_requested(sh_.setup.options)) {
+      if (sh_.setup.out != nullptr) {
+        arrange_cut();
+      } else if (bound < sh_.setup.options.end_time) {
+        sh_.interrupted_at = std::max(bound, 0.0);
+        sh_.stop.store(true, std::memory_order_release);
+      }
     }
+  }
+
+  // Once every worker has paused (or finished), the segment's end just above the latest time any
+  // of them ran an event at: nothing at or above it has run, everything below it will.
+  void arrange_cut() {
+    if (sh_.cut_published.load(std::memory_order_relaxed)) return;
+    sh_.cut_requested.store(true, std::memory_order_relaxed);
+    double high = -kInf;
+    for (auto& s : sh_.slots) {
+      if (!s.paused.load(std::memory_order_acquire) && !s.finished.load(std::memory_order_acquire))
+        return;
+      high = std::max(high, s.high_water.load(std::memory_order_relaxed));
+    }
+    Time end = sh_.setup.options.end_time;
+    if (high > -kInf) end = std::min(end, std::nextafter(high, kInf));
+    sh_.cut_end.store(end, std::memory_order_relaxed);
+    sh_.cut_published.store(true, std::memory_order_release);
   }
 
   Shared& sh_;
@@ -208,7 +232,8 @@ class CommitThread {
   bool root_;         // delivers the output (rank 0, or the only process)
   std::size_t locals_, sources_;
   CommitMerger merger_;
-  ProfileWriter profile_;
+  ProfileWriter own_profile_;  // a whole run's; a run in segments shares one (Setup::profile)
+  ProfileWriter& profile_;
   std::vector<double> latest_gvt_;
   std::vector<std::uint64_t> latest_round_;
   std::vector<bool> remote_final_;  // rank 0: by source past the local workers

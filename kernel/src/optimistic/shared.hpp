@@ -40,6 +40,10 @@ struct alignas(64) WorkerSlot {
   std::atomic<std::uint64_t> idle_ns{0};   // time spent waiting so far (load balancing)
   std::atomic<std::uint32_t> lp_count{0};  // LPs it holds
   std::atomic<bool> finished{false};
+  // A run in segments, interrupted: the latest time this worker has run an event at, published
+  // when it pauses for the cut (Shared::cut_requested) or finishes.
+  std::atomic<double> high_water{-kInf};
+  std::atomic<bool> paused{false};
   // GVT of the latest round this worker has committed; its handoffs up to that round (if it had
   // anything to hand off) were queued before this was stored.
   std::atomic<double> committed_gvt{-kInf};
@@ -82,6 +86,13 @@ struct Shared {
   // RunOptions::interrupt: the GVT up to which the commit thread had delivered when it stopped the
   // run (kInf: not interrupted). Written before stop, read after the workers have joined.
   double interrupted_at = kInf;
+  // A run in segments (checkpoints), interrupted: the segment ends early at a clean cut instead.
+  // The commit thread asks every worker to pause; once all have, it sets the segment's end just
+  // above the latest time any of them ran an event at, and lets them go on to that end. No event
+  // at or above it has run, so no rollback is needed to take the checkpoint there.
+  std::atomic<bool> cut_requested{false};
+  std::atomic<bool> cut_published{false};
+  std::atomic<double> cut_end{kInf};
   std::mutex fail_mu;  // taken once, on failure
   std::optional<std::string> failure;
 

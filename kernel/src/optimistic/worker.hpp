@@ -156,9 +156,16 @@ class Worker final : public Engine {
     in_init_ = false;
   }
 
+  // Resuming: one pending event of the checkpoint, for an LP of this worker.
+  void inject(const PendingEvent& p) {
+    push_pending(make_event(p, [&](std::size_t n) { return pool_.allocate(n); }));
+  }
+
   void run() {
     unsigned idle_spins = 0;
     while (!sh_.stop.load(std::memory_order_relaxed)) {
+      if (sh_.cut_requested.load(std::memory_order_relaxed) && !cut_seen_) [[unlikely]]
+        pause_for_cut();
       drain();
       gvt_step();
       if (finished_) break;
@@ -185,8 +192,24 @@ class Worker final : public Engine {
       if (since_flush_ >= flush_every_) flush_sends();
     }
     if (idling_) idle_ns_ += idle_episode_ns();
+    slot_.high_water.store(high_water_, std::memory_order_relaxed);
     slot_.finished.store(true, std::memory_order_release);
   }
+
+  // A run in segments: every event this worker still holds (pending, received, waiting to be
+  // sent), its own and other workers' alike, once all have stopped. Anti-messages included: the
+  // caller matches them to their positives.
+  void take_leftovers(std::vector<Event*>& out) {
+    while (!heap_.empty()) out.push_back(heap_.pop());
+    pending_bytes_ = 0;
+    out.insert(out.end(), deferred_.begin(), deferred_.end());
+    deferred_.clear();
+    out.insert(out.end(), staged_.begin(), staged_.end());
+    staged_.clear();
+    for (Event* e : take_inbox()) out.push_back(e);
+    outbox_.release_all([&](Event* e) { out.push_back(e); });
+  }
+  void release(Event* e) { pool_.release(e); }
 
   // Executes the next allowed event, if any.
   bool step() {
@@ -355,6 +378,20 @@ class Worker final : public Engine {
     std::this_thread::sleep_for(std::chrono::microseconds(50));
   }
 
+  // Shared::cut_requested: publishes how far this worker has run, waits until the commit thread
+  // has set the segment's new end from every worker's, and takes it.
+  [[gnu::cold, gnu::noinline]] void pause_for_cut() {
+    cut_seen_ = true;
+    flush_sends();
+    slot_.high_water.store(high_water_, std::memory_order_relaxed);
+    slot_.paused.store(true, std::memory_order_release);
+    while (!sh_.cut_published.load(std::memory_order_acquire)) {
+      if (sh_.stop.load(std::memory_order_relaxed)) return;
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+    end_ = std::min(end_, sh_.cut_end.load(std::memory_order_relaxed));
+  }
+
   // How long the current idle episode has lasted.
   std::uint64_t idle_episode_ns() const {
     return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -449,6 +486,8 @@ class Worker final : public Engine {
   ActorId cur_actor_ = 0;
   bool in_init_ = false;
   bool finished_ = false;
+  bool cut_seen_ = false;
+  double high_water_ = -kInf;  // the latest time an event ran at
   bool throttled_ = false;
   bool bounded_ = false;  // any bound but end_time on which events may run (allowed())
   bool message_log_ = false;

@@ -11,6 +11,7 @@ inline void Worker::process(Event* e) {
     broken("an event below GVT ran", sh_.setup.lp_of[e->dst_], e->key_.time);
   ActorBase& a = *actors_[e->dst_];
   Lp& lp = *sh_.lp_store[a.lp_];
+  high_water_ = std::max(high_water_, e->key_.time);
   ProcessedEntry pe{e, lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0, false, false};
   cur_safe_ = e->key_.time < safe_ && safe_round_ >= lp.safe_from_round;
   // Safe, and everything its LP ran before is committed: commit it as soon as it has run.

@@ -149,7 +149,7 @@ void UavActor::register_position(UavCtx& u) {
         first = false;
       });
   counted_send(u.ctx, state.sent, sc_.layout.broker(sc_.broker_grid.cell_of(u.position())),
-               sc_.dt(), BrokerRegistration{index_, state.pose.pos});
+               sc_.dt(), BrokerRegistration{index_, 0, state.pose.pos});
 }
 
 void UavActor::emit_frame(UavCtx& u) {

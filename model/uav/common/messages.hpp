@@ -150,6 +150,8 @@ struct TargetUpdate {
 struct BrokerRegistration {
   static constexpr MsgType kType = kBrokerRegisterMsg;
   std::uint32_t uav = 0;
+  // Named, so that the bytes a broker cell keeps of it (and a checkpoint saves) are all set.
+  std::uint32_t unused = 0;
   Vec3 pos;
   template <class A>
   void serialize(A& a) {

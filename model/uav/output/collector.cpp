@@ -4,7 +4,15 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <sstream>
 #include <stdexcept>
+
+#include <cereal/archives/portable_binary.hpp>
+#include <cereal/types/map.hpp>
+#include <cereal/types/set.hpp>
+#include <cereal/types/utility.hpp>
+
+#include "uavwarp/checkpoint.hpp"
 
 namespace uavwarp::uav {
 Collector::Collector(const Scenario& sc)
@@ -188,6 +196,95 @@ void Collector::finish() {
   utility_.close();
   collisions_.close();
   traj_.close();
+}
+
+}  // namespace uavwarp::uav
+
+namespace uavwarp::uav {
+namespace {
+
+// A vector of trivially copyable records whose length the scenario fixes (frames) or that grows
+// (the collisions of the time in progress), as its count and bytes.
+template <class Archive, class T>
+void records(Archive& ar, std::vector<T>& v, bool fixed) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  std::uint64_t n = v.size();
+  ar(n);
+  if constexpr (Archive::is_loading::value) {
+    if (fixed && n != v.size())
+      throw CheckpointError("the checkpoint's output state holds " + std::to_string(n) +
+                            " records where this scenario has " + std::to_string(v.size()));
+    if (n > (std::uint64_t{1} << 32)) throw CheckpointError("corrupt output state");
+    v.resize(n);
+  }
+  if (n != 0) ar(cereal::binary_data(v.data(), n * sizeof(T)));
+}
+
+}  // namespace
+
+template <class Archive>
+void Collector::state_fields(Archive& ar) {
+  std::uint64_t n = uavs_.size();
+  ar(n);
+  if (n != uavs_.size()) throw CheckpointError("the checkpoint's output state is of another fleet");
+  for (UavResult& u : uavs_) ar(u.t_request, u.t_takeoff, u.t_land_request, u.t_landed, u.served);
+  n = targets_.size();
+  ar(n);
+  if (n != targets_.size())
+    throw CheckpointError("the checkpoint's output state is of other targets");
+  for (TargetResult& t : targets_) ar(t.found, t.finder, t.emptied, t.value, t.servers);
+  records(ar, uav_frames_, true);
+  records(ar, target_frames_, true);
+  records(ar, obstacle_frames_, true);
+  records(ar, pending_collisions_, false);
+  ar(pending_time_, last_collision_, episodes_, collision_slices_, last_time_, t50_, t90_,
+     next_row_, next_frame_);
+}
+
+std::vector<std::byte> Collector::checkpoint() {
+  std::ostringstream out;
+  {
+    cereal::PortableBinaryOutputArchive ar(out);
+    state_fields(ar);
+    std::uint64_t digest = digest_.value(), frames = traj_.frames();
+    std::uint64_t utility = 0, collisions = 0, trajectory = 0;
+    if (writing_) {
+      utility_.sync();
+      collisions_.sync();
+      utility = utility_.size();
+      collisions = collisions_.size();
+      trajectory = traj_.checkpoint();
+    }
+    ar(digest, writing_, utility, collisions, trajectory, frames);
+  }
+  const std::string s = out.str();
+  const auto* p = reinterpret_cast<const std::byte*>(s.data());
+  return {p, p + s.size()};
+}
+
+void Collector::resume(const std::string& dir, std::span<const std::byte> saved,
+                       OutputStatus& status) {
+  std::istringstream in(std::string(reinterpret_cast<const char*>(saved.data()), saved.size()));
+  std::uint64_t digest = 0, frames = 0, utility = 0, collisions = 0, trajectory = 0;
+  bool wrote = false;
+  try {
+    cereal::PortableBinaryInputArchive ar(in);
+    state_fields(ar);
+    ar(digest, wrote, utility, collisions, trajectory, frames);
+  } catch (const CheckpointError&) {
+    throw;
+  } catch (const std::exception&) {
+    throw CheckpointError("the checkpoint's output state is cut short");
+  }
+  digest_ = Digest::resume(digest);
+  if (dir.empty()) return;
+  if (!wrote)
+    throw CheckpointError("the checkpoint was taken of a run that wrote no output directory");
+  writing_ = true;
+  utility_.reopen(dir + "/utility.csv", utility, status);
+  collisions_.reopen(dir + "/collisions.csv", collisions, status);
+  if (sc_.p.output.trajectory)
+    traj_.reopen(dir + "/trajectory.bin", sc_, trajectory, frames, status);
 }
 
 }  // namespace uavwarp::uav

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <map>
 #include <set>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -51,6 +52,11 @@ class Collector {
   // The run was interrupted: closes the streams as they are (the rows and frames of whole seconds
   // written so far), leaving out the second in progress.
   void close_interrupted();
+  // Checkpoints: everything on_record has accumulated and the files' positions, with the files
+  // flushed to disk; and, resuming, taken back with each file cut back to its position (throws
+  // CheckpointError when the saved state or a file does not fit this scenario).
+  std::vector<std::byte> checkpoint();
+  void resume(const std::string& dir, std::span<const std::byte> saved, OutputStatus& status);
 
   const std::vector<UavResult>& uavs() const { return uavs_; }
   const std::vector<TargetResult>& targets() const { return targets_; }
@@ -68,6 +74,8 @@ class Collector {
   void advance(double t);
   void write_row(double second);
   void flush_collisions();
+  template <class Archive>
+  void state_fields(Archive& ar);
 
   const Scenario& sc_;
   std::vector<UavResult> uavs_;

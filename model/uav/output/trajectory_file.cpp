@@ -4,6 +4,8 @@
 #include <cstring>
 #include <span>
 
+#include "uavwarp/checkpoint.hpp"
+
 namespace uavwarp::uav {
 namespace {
 
@@ -73,6 +75,28 @@ void TrajectoryFile::open(const std::string& path, const Scenario& sc, double in
   h.put(std::uint32_t{0});
   h.put_bytes(stat.data(), stat.size());
   f_.record(std::as_bytes(std::span(h.data(), h.size())));
+}
+
+void TrajectoryFile::reopen(const std::string& path, const Scenario& sc, std::uint64_t size,
+                            std::uint64_t frames, OutputStatus& status) {
+  const Layout& l = sc.layout;
+  header_bytes_ = kHeaderFixed + 12 * l.obstacles() + 8 * l.targets + 12 * l.uavs;
+  frame_bytes_ = 8 + l.uavs * kUavBytes + l.targets * kTargetBytes + l.obstacles() * kObstacleBytes;
+  if (size != header_bytes_ + frames * frame_bytes_)
+    throw CheckpointError(path + ": the checkpoint records " + std::to_string(frames) +
+                          " frames in " + std::to_string(size) +
+                          " bytes, which is not this scenario's trajectory");
+  f_.reopen(path, size, status);
+  frames_ = frames;
+}
+
+std::uint64_t TrajectoryFile::checkpoint() {
+  if (!f_.is_open()) return 0;
+  f_.flush();
+  // A run killed after this checkpoint leaves a file whose header counts the frames up to it.
+  f_.patch(kFrameCountOffset, std::as_bytes(std::span(&frames_, 1)));
+  f_.sync();
+  return f_.size();
 }
 
 void TrajectoryFile::write_frame(double time, const std::vector<UavFrame>& uavs,

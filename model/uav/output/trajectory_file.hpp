@@ -26,6 +26,13 @@ class TrajectoryFile {
   // Creates the file and writes the header and the static section (throws OutputError when it
   // cannot create it); later write failures go to `status`.
   void open(const std::string& path, const Scenario& sc, double interval, OutputStatus& status);
+  // Resuming: the file as a checkpoint found it, `frames` frames in `size` bytes (throws
+  // CheckpointError when it is not that file; the count in its header is patched at close()).
+  void reopen(const std::string& path, const Scenario& sc, std::uint64_t size, std::uint64_t frames,
+              OutputStatus& status);
+  // At a checkpoint: the frame count patched into the header, the file flushed to disk; returns
+  // its size.
+  std::uint64_t checkpoint();
   bool is_open() const { return f_.is_open(); }
   void write_frame(double time, const std::vector<UavFrame>& uavs,
                    const std::vector<TargetFrame>& targets,
