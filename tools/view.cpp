@@ -11,7 +11,9 @@
 #include <httplib.h>
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -466,6 +468,10 @@ std::vector<FileCheck> check_run_dir(const fs::path& dir, const fs::path& profil
         }
       stats->message = "the run was interrupted at simulated time " + at +
                        ": its files hold what was committed before it";
+      std::error_code ec;
+      if (fs::exists(fs::path(dir) / "checkpoints" / "run.json", ec))
+        stats->message +=
+            "; continue it with: uavwarp resume " + (fs::path(dir) / "checkpoints").string();
     }
   }
   return out;
@@ -549,12 +555,20 @@ int view_main(int argc, char** argv) {
                  o.port ? "port in use or not allowed" : "no free port");
     return 1;
   }
-  std::thread server([&] { svr.listen_after_bind(); });
+  std::atomic<bool> listen_returned{false};
+  std::thread server([&] {
+    svr.listen_after_bind();
+    listen_returned = true;
+  });
   std::printf("uavwarp view: %s at http://%s:%d/ (Ctrl-C to stop)\n",
               fs::absolute(o.dir).lexically_normal().string().c_str(), host, port);
   std::fflush(stdout);
   int sig = 0;
   sigwait(&stop, &sig);
+  // httplib's stop() before its listen loop has begun is lost, and join() would then wait forever
+  // (a Ctrl-C a moment after the start: the viewer test under ASan hung there).
+  while (!svr.is_running() && !listen_returned)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   svr.stop();
   server.join();
   std::printf("uavwarp view: stopped\n");

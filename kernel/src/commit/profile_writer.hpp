@@ -30,7 +30,8 @@ class ProfileWriter {
   ProfileWriter(const std::string& path, OutputStatus& status,
                 const std::uint64_t* resume_at = nullptr) {
     if (path.empty()) return;
-    if (resume_at != nullptr) {
+    // (0: the run resumed from wrote none, as a lock-step or sequential one: a new file.)
+    if (resume_at != nullptr && *resume_at > 0) {
       f_.reopen(path, *resume_at, status);
       return;
     }

@@ -386,7 +386,8 @@ class Worker final : public Engine {
     slot_.high_water.store(high_water_, std::memory_order_relaxed);
     slot_.paused.store(true, std::memory_order_release);
     while (!sh_.cut_published.load(std::memory_order_acquire)) {
-      if (sh_.stop.load(std::memory_order_relaxed)) return;
+      // A failed run stops asking for the cut (a model error committed meanwhile): go on to stop.
+      if (sh_.failed()) return;
       std::this_thread::sleep_for(std::chrono::microseconds(50));
     }
     end_ = std::min(end_, sh_.cut_end.load(std::memory_order_relaxed));
