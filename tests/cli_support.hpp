@@ -2,7 +2,9 @@
 // wrote (the CLI and compare tests).
 #pragma once
 
+#include <fcntl.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -54,6 +56,36 @@ inline Result run_command(std::string prefix, const std::vector<std::string>& wo
   r.out = read_file(dir / "stdout");
   r.err = read_file(dir / "stderr");
   return r;
+}
+
+// A process started in the background, to be signalled or killed: its pid.
+struct Started {
+  pid_t pid = -1;
+};
+
+// Starts `bin args...` with its output in dir/stdout and dir/stderr and no input.
+inline Started start_process(const char* bin, const std::vector<std::string>& args,
+                             const std::filesystem::path& dir) {
+  std::vector<char*> argv;
+  std::string program = bin;
+  argv.push_back(program.data());
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
+  const pid_t pid = ::fork();
+  if (pid != 0) return {pid};
+  ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
+  ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
+  ::dup2(::open("/dev/null", O_RDONLY), 0);
+  ::execv(program.c_str(), argv.data());
+  ::_exit(127);
+}
+
+// Its exit code, 128 + the signal when one ended it.
+inline int wait_code(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
 }  // namespace uwcli

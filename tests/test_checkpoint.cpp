@@ -3,10 +3,8 @@
 // another mode, thread and LP count, ends with the same fingerprint and byte-identical files; a
 // checkpoint file that is damaged, truncated, of another version or another run is refused with
 // its reason; and the CLI survives SIGKILL at any moment and SIGINT in every mode.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -18,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_support.hpp"
 #include "test_support.hpp"
 #include "test_uav_support.hpp"
 #include "uavwarp/checkpoint.hpp"
@@ -38,14 +37,10 @@ using uavwarp::read_checkpoint_header;
 using uavwarp::read_run_options;
 using uavwarp::write_checkpoint;
 
-struct Exec {
-  const char* mode;
-  unsigned threads, lps;
-};
 // Optimistic with a wide window and many LPs rolls back (asserted below): the cut then has to
 // leave no trace of the undone work in what it hands over.
-const std::vector<Exec> kExecs = {
-    {"sequential", 1, 1}, {"lockstep", 2, 3}, {"optimistic", 2, 3}, {"optimistic", 2, 16}};
+using uavtest::Exec;
+using uavtest::kExecs;
 
 // Sanitizer builds (UAVWARP_TEST_SEEDS set) run one seed of each sweep: they are ~10x slower,
 // and the release run sweeps the rest.
@@ -396,30 +391,11 @@ TEST(CheckpointFile, ACheckpointOfAnotherScenarioIsRefused) {
 
 // ---- the CLI ----
 
-struct Started {
-  pid_t pid = -1;
-};
+using uwcli::Started;
+using uwcli::wait_code;
 
 Started start(const std::vector<std::string>& args, const fs::path& dir) {
-  std::vector<char*> argv;
-  static char bin[] = UAVWARP_BIN;
-  argv.push_back(bin);
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
-  const pid_t pid = ::fork();
-  if (pid != 0) return {pid};
-  ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
-  ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
-  ::dup2(::open("/dev/null", O_RDONLY), 0);
-  ::execv(bin, argv.data());
-  ::_exit(127);
-}
-
-int wait_code(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return uwcli::start_process(UAVWARP_BIN, args, dir);
 }
 
 int run_cli(const std::vector<std::string>& args, const fs::path& dir) {

@@ -2,10 +2,8 @@
 // record of an event below the GVT it reached is delivered and none above, so its streaming files
 // are a prefix of the whole run's (whole rows and frames), it writes no result files, and the CLI
 // says so in stats.json ("status": "interrupted", "gvt_reached") and exits 130 or 143.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -21,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_support.hpp"
 #include "test_support.hpp"
 #include "test_uav_support.hpp"
 
@@ -32,12 +31,8 @@ using uavtest::run_config;
 using uavtest::RunOutput;
 using uavtest::small_config;
 
-struct Exec {
-  const char* mode;
-  unsigned threads, lps;
-};
-const std::vector<Exec> kExecs = {
-    {"sequential", 1, 1}, {"lockstep", 2, 3}, {"optimistic", 2, 3}, {"optimistic", 2, 16}};
+using uavtest::Exec;
+using uavtest::kExecs;
 
 std::size_t lines(const std::string& s) {
   return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n'));
@@ -162,31 +157,11 @@ TEST(InterruptedRun, PholdTraceIsAPrefixAndAnEarlyInterruptCommitsAPrefix) {
 
 // ---- the CLI: signals ----
 
-struct Started {
-  pid_t pid = -1;
-};
+using uwcli::Started;
+using uwcli::wait_code;
 
-// Starts `uavwarp args...` with its output in dir/stdout and dir/stderr.
 Started start(const std::vector<std::string>& args, const fs::path& dir) {
-  std::vector<char*> argv;
-  static char bin[] = UAVWARP_BIN;
-  argv.push_back(bin);
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
-  const pid_t pid = ::fork();
-  if (pid != 0) return {pid};
-  ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 1);
-  ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), 2);
-  ::dup2(::open("/dev/null", O_RDONLY), 0);
-  ::execv(bin, argv.data());
-  ::_exit(127);
-}
-
-int wait_code(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return uwcli::start_process(UAVWARP_BIN, args, dir);
 }
 
 // Waits until the run is under way: its streams exist (they are opened just before the run).

@@ -37,6 +37,15 @@ inline std::string read_text(const fs::path& p) {
   return ss.str();
 }
 
+// One execution of a scenario: the mode, threads and LPs. kExecs: the four the interrupt and
+// checkpoint tests run each case in (optimistic with many LPs and a wide window rolls back).
+struct Exec {
+  const char* mode;
+  unsigned threads, lps;
+};
+inline const std::vector<Exec> kExecs = {
+    {"sequential", 1, 1}, {"lockstep", 2, 3}, {"optimistic", 2, 3}, {"optimistic", 2, 16}};
+
 // configs/small.toml with `overrides` ("key=value") applied.
 inline Config small_config(const std::vector<std::string>& overrides = {}) {
   Config c = Config::load(std::string(UAVWARP_SOURCE_DIR) + "/configs/small.toml");

@@ -162,6 +162,19 @@ const PathFlag kPathFlags[] = {
     {"--message-log", &Args::message_log, "FILE", "write the committed message log"},
 };
 
+// A key flag becomes an override where it stands on the line (repeatable: the last one wins).
+void add_key_flag(CLI::App& app, Args& a, const KeyFlag& f) {
+  app.add_option_function<std::string>(
+         f.flag,
+         [&a, f](const std::string& v) {
+           a.overrides.emplace_back(std::string(f.key) + "=" + v, f.flag);
+         },
+         f.help)
+      ->type_name(f.value_name)
+      ->trigger_on_parse()
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+}
+
 // argv[0] is "run" or "validate". Returns nothing after --help.
 std::optional<Args> parse_args(int argc, char** argv) {
   Args a;
@@ -172,16 +185,7 @@ std::optional<Args> parse_args(int argc, char** argv) {
                "uavwarp " + a.command);
   app.footer(kExitStatus);
   app.add_option("CONFIG", a.config, "the scenario's TOML file")->required();
-  for (const KeyFlag& f : kKeyFlags)
-    app.add_option_function<std::string>(
-           f.flag,
-           [&a, f](const std::string& v) {
-             a.overrides.emplace_back(std::string(f.key) + "=" + v, f.flag);
-           },
-           f.help)
-        ->type_name(f.value_name)
-        ->trigger_on_parse()
-        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  for (const KeyFlag& f : kKeyFlags) add_key_flag(app, a, f);
   app.add_option_function<std::string>(
          "--set", [&a](const std::string& v) { a.overrides.emplace_back(v, "--set"); },
          "any key, e.g. --set phold.remote=0.5 (repeatable)")
@@ -528,16 +532,7 @@ int resume(int argc, char** argv, std::span<const uavwarp::ModelFactory> models)
   app.add_option("DIR", dir, "the checkpoint directory, or the run's output directory")->required();
   for (const KeyFlag& f : kKeyFlags) {
     const std::string flag = f.flag;
-    if (flag != "--mode" && flag != "--threads" && flag != "--lps") continue;
-    app.add_option_function<std::string>(
-           f.flag,
-           [&a, f](const std::string& v) {
-             a.overrides.emplace_back(std::string(f.key) + "=" + v, f.flag);
-           },
-           f.help)
-        ->type_name(f.value_name)
-        ->trigger_on_parse()
-        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+    if (flag == "--mode" || flag == "--threads" || flag == "--lps") add_key_flag(app, a, f);
   }
   app.add_flag("--quiet", a.quiet, "no progress line and no summary");
   if (uwcli::parse(app, argc, argv)) return 0;
