@@ -402,6 +402,12 @@ int run_cli(const std::vector<std::string>& args, const fs::path& dir) {
   return wait_code(start(args, dir).pid);
 }
 
+// The paper scenario to its end (0.8 s sequentially in a release build), or to a quarter of it
+// in a sanitizer build (~10x slower), where every resume runs the rest of it again.
+std::string paper_end() {
+  return std::getenv("UAVWARP_TEST_SEEDS") != nullptr ? "run.end_time=10000" : "run.end_time=40000";
+}
+
 std::vector<std::string> paper_run(const std::string& mode, unsigned threads, std::uint64_t seed,
                                    const fs::path& out, const std::string& every) {
   return {"run",
@@ -414,6 +420,8 @@ std::vector<std::string> paper_run(const std::string& mode, unsigned threads, st
           std::to_string(seed),
           "--set",
           "metrics.mnt=1000",
+          "--set",
+          paper_end(),
           "--checkpoint-every",
           every,
           "--quiet",
@@ -481,7 +489,7 @@ TEST(CheckpointCli, SigkillAtRandomMomentsThenResumeGivesTheWholeRun) {
         fs::remove_all(out);
         const Started p = start(paper_run(modes[m], threads, seed, out, "2000"), dir.path());
         ASSERT_TRUE(wait_for(out / "checkpoints" / "checkpoint-000001.uwc")) << what;
-        std::this_thread::sleep_for(std::chrono::milliseconds(rng() % (sanitized ? 3000 : 500)));
+        std::this_thread::sleep_for(std::chrono::milliseconds(rng() % (sanitized ? 1500 : 500)));
         ::kill(p.pid, SIGKILL);
         const int killed = wait_code(p.pid);
         resumed_mid_run += killed == 128 + SIGKILL;
