@@ -688,6 +688,15 @@ TEST(CheckpointCli, AFreshRunDoesNotOverwriteCheckpoints) {
   EXPECT_FALSE(fs::exists(dir.path() / "c"));
   EXPECT_EQ(run_cli({"run", config, "--checkpoint-every", "1000", "--quiet"}, dir.path()), 2);
   EXPECT_NE(slurp(dir.path() / "stderr").find("needs --checkpoint-dir"), std::string::npos);
+  // A directory whose name reads as a number is still a directory (the child runs in dir).
+  const fs::path here = fs::current_path();
+  fs::current_path(dir.path());
+  const int numbered = run_cli({"run", config, "--set", "metrics.mnt=1000", "--checkpoint-every",
+                                "1000", "--checkpoint-dir", "2026", "--quiet"},
+                               dir.path());
+  fs::current_path(here);
+  EXPECT_EQ(numbered, 0) << slurp(dir.path() / "stderr");
+  EXPECT_TRUE(fs::exists(dir.path() / "2026" / "run.json"));
 }
 
 }  // namespace

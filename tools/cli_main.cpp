@@ -38,6 +38,7 @@
 #include "uavwarp/mpi.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
+#include "uavwarp/string_literal.hpp"
 #include "uavwarp/version.hpp"
 #include "view.hpp"
 
@@ -133,6 +134,7 @@ struct KeyFlag {
   const char* key;
   const char* value_name;
   const char* help;
+  bool path = false;  // the value is a path, taken as a string whatever it looks like
 };
 constexpr KeyFlag kKeyFlags[] = {
     {"--mode", "kernel.mode", "M", "sequential | lockstep | optimistic (kernel.mode)"},
@@ -145,7 +147,7 @@ constexpr KeyFlag kKeyFlags[] = {
     {"--checkpoint-every", "checkpoint.every", "SIMTIME",
      "write a checkpoint every SIMTIME of simulated time, 0 = never (checkpoint.every)"},
     {"--checkpoint-dir", "checkpoint.dir", "DIR",
-     "where checkpoints go; default OUT/checkpoints (checkpoint.dir)"},
+     "where checkpoints go; default OUT/checkpoints (checkpoint.dir)", true},
 };
 
 // "--stats-json FILE" and the like: each must name a file.
@@ -167,7 +169,9 @@ void add_key_flag(CLI::App& app, Args& a, const KeyFlag& f) {
   app.add_option_function<std::string>(
          f.flag,
          [&a, f](const std::string& v) {
-           a.overrides.emplace_back(std::string(f.key) + "=" + v, f.flag);
+           // A directory named 2026 or true is still a directory, not a number or a bool.
+           a.overrides.emplace_back(
+               std::string(f.key) + "=" + (f.path ? uavwarp::string_literal(v) : v), f.flag);
          },
          f.help)
       ->type_name(f.value_name)
