@@ -202,6 +202,19 @@ RunStats run_optimistic(Setup& setup);
 // RunOptions::checkpoint_every or resume: segments of the chosen mode, checkpoints between them.
 RunStats run_segmented(Setup& setup);
 
+// The executor of setup.options.mode (run() and each segment of run_segmented).
+RunStats run_mode(Setup& setup);
+
+// Adding up statistics from several parts of a run (processes, segments).
+inline void add_lp_stats(LpStats& to, const LpStats& d) noexcept {
+  to.committed += d.committed;
+  to.processed += d.processed;
+  to.rolled_back += d.rolled_back;
+  to.rollbacks += d.rollbacks;
+}
+// Adds c to the entry of its type, or appends it.
+void add_rollback_cause(std::vector<RollbackCause>& causes, RollbackCause c);
+
 // Fills the fields common to all modes.
 void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::time_point t0);
 

@@ -126,13 +126,7 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
     t.events_safe += x.events_safe;
     t.safe_horizon_violations += x.safe_horizon_violations;
     t.throttle_rounds += x.throttle_rounds;
-    for (LpStats& l : t.per_lp) {
-      const auto d = in.get<LpStats>();
-      l.committed += d.committed;
-      l.processed += d.processed;
-      l.rolled_back += d.rolled_back;
-      l.rollbacks += d.rollbacks;
-    }
+    for (LpStats& l : t.per_lp) add_lp_stats(l, in.get<LpStats>());
     fps.push_back(in.get_bytes());
     const auto causes = in.get<std::uint64_t>();
     for (std::uint64_t i = 0; i < causes; ++i) {
@@ -140,14 +134,7 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
       RollbackCause c{std::string(reinterpret_cast<const char*>(name.data()), name.size()),
                       in.get<std::uint64_t>(), 0};
       c.secondary = in.get<std::uint64_t>();
-      auto it = std::find_if(t.rollback_causes.begin(), t.rollback_causes.end(),
-                             [&](const RollbackCause& k) { return k.type == c.type; });
-      if (it == t.rollback_causes.end()) {
-        t.rollback_causes.push_back(std::move(c));
-      } else {
-        it->primary += c.primary;
-        it->secondary += c.secondary;
-      }
+      add_rollback_cause(t.rollback_causes, std::move(c));
     }
     shares.push_back(in.get_bytes());
   }

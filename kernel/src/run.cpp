@@ -261,19 +261,38 @@ void finish_stats(RunStats& s, const Setup& setup, std::chrono::steady_clock::ti
 
 }  // namespace detail
 
+namespace detail {
+
+RunStats run_mode(Setup& setup) {
+  switch (setup.options.mode) {
+    case Mode::sequential:
+      return run_sequential(setup);
+    case Mode::lockstep:
+      return run_lockstep(setup);
+    case Mode::optimistic:
+      return run_optimistic(setup);
+  }
+  throw RunError("unknown mode");
+}
+
+void add_rollback_cause(std::vector<RollbackCause>& causes, RollbackCause c) {
+  auto it = std::find_if(causes.begin(), causes.end(),
+                         [&](const RollbackCause& k) { return k.type == c.type; });
+  if (it == causes.end()) {
+    causes.push_back(std::move(c));
+  } else {
+    it->primary += c.primary;
+    it->secondary += c.secondary;
+  }
+}
+
+}  // namespace detail
+
 RunStats run(Model& model, const RunOptions& options) {
   detail::Setup setup = detail::prepare(model, options);
   if (options.checkpoint_every > 0 || options.resume != nullptr)
     return detail::run_segmented(setup);
-  switch (options.mode) {
-    case Mode::sequential:
-      return detail::run_sequential(setup);
-    case Mode::lockstep:
-      return detail::run_lockstep(setup);
-    case Mode::optimistic:
-      return detail::run_optimistic(setup);
-  }
-  throw RunError("unknown mode");
+  return detail::run_mode(setup);
 }
 
 std::string stats_json(const RunStats& s) {

@@ -31,18 +31,6 @@ void sort_pending(std::vector<PendingEvent>& v) {
 
 namespace {
 
-RunStats run_mode(Setup& setup) {
-  switch (setup.options.mode) {
-    case Mode::sequential:
-      return run_sequential(setup);
-    case Mode::lockstep:
-      return run_lockstep(setup);
-    case Mode::optimistic:
-      return run_optimistic(setup);
-  }
-  throw RunError("unknown mode");
-}
-
 // The counters of one more segment. Per-LP and per-worker figures add up while the LP and thread
 // counts stay; a run resumed with other counts reports its own from there.
 void add_counts(RunStats& t, const RunStats& p) {
@@ -63,28 +51,14 @@ void add_counts(RunStats& t, const RunStats& p) {
   if (t.per_lp.size() != p.per_lp.size()) {
     t.per_lp = p.per_lp;
   } else {
-    for (std::size_t i = 0; i < p.per_lp.size(); ++i) {
-      t.per_lp[i].committed += p.per_lp[i].committed;
-      t.per_lp[i].processed += p.per_lp[i].processed;
-      t.per_lp[i].rolled_back += p.per_lp[i].rolled_back;
-      t.per_lp[i].rollbacks += p.per_lp[i].rollbacks;
-    }
+    for (std::size_t i = 0; i < p.per_lp.size(); ++i) add_lp_stats(t.per_lp[i], p.per_lp[i]);
   }
   if (t.idle_seconds.size() != p.idle_seconds.size()) {
     t.idle_seconds = p.idle_seconds;
   } else {
     for (std::size_t i = 0; i < p.idle_seconds.size(); ++i) t.idle_seconds[i] += p.idle_seconds[i];
   }
-  for (const RollbackCause& c : p.rollback_causes) {
-    auto it = std::find_if(t.rollback_causes.begin(), t.rollback_causes.end(),
-                           [&](const RollbackCause& k) { return k.type == c.type; });
-    if (it == t.rollback_causes.end()) {
-      t.rollback_causes.push_back(c);
-    } else {
-      it->primary += c.primary;
-      it->secondary += c.secondary;
-    }
-  }
+  for (const RollbackCause& c : p.rollback_causes) add_rollback_cause(t.rollback_causes, c);
 }
 
 void restore_actors(const Setup& setup, const Checkpoint& cp) {
