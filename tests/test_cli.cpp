@@ -218,7 +218,8 @@ TEST_F(CliTest, CopiesStartedByAnMpiLauncherAreRefused) {
       const bool run_cmd = std::string_view(sub) == "run";
       if (uavwarp::kHaveMpi && !run_cmd) {
         EXPECT_EQ(r.code, 2) << env << " " << sub << ": " << r.err;
-        EXPECT_NE(r.err.find("under an MPI launcher only 'uavwarp run CONFIG ...' is available"),
+        EXPECT_NE(r.err.find("under an MPI launcher only 'uavwarp run CONFIG ...' and 'uavwarp "
+                             "resume DIR' are available"),
                   std::string::npos)
             << r.err;
       } else {

@@ -328,11 +328,6 @@ struct ResumeFrom {
 std::string checkpoint_dir(const Args& a, const Checked& c, const ResumeFrom* from) {
   if (from != nullptr) return from->dir;
   if (!(c.options.checkpoint_every > 0)) return {};
-  if (g_ranks != nullptr) {
-    g_failed_everywhere = true;  // every process reads the same configuration
-    throw ConfigError(
-        "checkpoint.every: checkpoints need a run of one process (start it without mpirun)");
-  }
   std::string dir = c.checkpoint_dir;
   if (dir.empty()) {
     if (a.out_dir.empty())
@@ -561,6 +556,15 @@ int resume(int argc, char** argv, std::span<const uavwarp::ModelFactory> models)
     throw uavwarp::CheckpointError(uwckpt::manifest_path(from.dir) + ": a run of model '" +
                                    from.manifest.model + "', and its configuration builds '" +
                                    std::string(c.model->name()) + "'");
+  // Across processes rank 0 reads the checkpoint and hands it to the others (the kernel does):
+  // only it looks at the checkpoint files, sets damaged ones aside and writes new ones.
+  if (g_ranks != nullptr && g_ranks->rank() != 0) {
+    a.out_dir = from.manifest.out_dir;
+    a.stats_json = from.manifest.stats_json;
+    a.profile = from.manifest.profile;
+    a.message_log = from.manifest.message_log;
+    return execute(a, c, &from);
+  }
   from.found = uwckpt::newest_good(from.dir, from.manifest);
   for (std::size_t i = 0; i < from.found.skipped.size(); ++i) {
     // Set aside, so that the checkpoints this run writes are the newest.
@@ -693,10 +697,11 @@ int across_processes(const uavwarp::mpi::Launch& l, int argc, char** argv,
                      std::span<const uavwarp::ModelFactory> models,
                      std::span<const uavwarp::Subcommand> extra) {
 #if UAVWARP_HAVE_MPI
-  if (argc < 2 || std::string_view(argv[1]) != "run")
+  if (argc < 2 || (std::string_view(argv[1]) != "run" && std::string_view(argv[1]) != "resume"))
     return fail(2,
-                "under an MPI launcher only 'uavwarp run CONFIG ...' is available (the other "
-                "subcommands run in one process: start them without mpirun)");
+                "under an MPI launcher only 'uavwarp run CONFIG ...' and 'uavwarp resume DIR' are "
+                "available (the other subcommands run in one process: start them without "
+                "mpirun)");
   std::optional<uavwarp::mpi::Session> session;
   try {
     session.emplace(argc, argv);

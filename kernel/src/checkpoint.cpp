@@ -167,6 +167,30 @@ void write_checkpoint(const std::string& path, const CheckpointHeader& header,
   if (!write_file_atomically(path, file, status)) throw OutputError(*status.first());
 }
 
+namespace detail {
+
+std::vector<std::byte> encode_checkpoint(const Checkpoint& cp) {
+  std::string body;
+  {
+    AppendBuf buf(body);
+    std::ostream out(&buf);
+    cereal::PortableBinaryOutputArchive ar(out);
+    body_fields(ar, const_cast<Checkpoint&>(cp));  // saving: the fields are only read
+  }
+  const auto* p = reinterpret_cast<const std::byte*>(body.data());
+  return std::vector<std::byte>(p, p + body.size());
+}
+
+Checkpoint decode_checkpoint(std::span<const std::byte> bytes) {
+  std::istringstream in(std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  Checkpoint cp;
+  cereal::PortableBinaryInputArchive ar(in);
+  body_fields(ar, cp);
+  return cp;
+}
+
+}  // namespace detail
+
 CheckpointHeader read_checkpoint_header(const std::string& path) {
   const std::string file = read_all(path);
   std::size_t at = 0;

@@ -41,6 +41,9 @@ struct SegmentOut {
   // An interrupt ended the segment early at this clean cut (everything below it committed, nothing
   // at or above it run); kInf: it ran to its end.
   Time cut = kInf;
+  // Across processes, at rank 0: every actor's state, gathered from the process that runs it
+  // (empty in a run of one process, whose actors are all at hand).
+  std::vector<Checkpoint::ActorState> actors;
 };
 
 struct Setup {
@@ -87,6 +90,10 @@ Event* make_event(const PendingEvent& p, Allocate&& allocate) {
   return e;
 }
 PendingEvent to_pending(const Event& e);
+// A checkpoint's body as bytes and back (checkpoint.cpp): how rank 0 hands the checkpoint a run
+// resumes from to the other processes.
+std::vector<std::byte> encode_checkpoint(const Checkpoint& cp);
+Checkpoint decode_checkpoint(std::span<const std::byte> bytes);
 // Key order, then destination: the same list in every mode.
 void sort_pending(std::vector<PendingEvent>& v);
 

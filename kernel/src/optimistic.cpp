@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "optimistic/cluster.hpp"
+#include "uavwarp/state.hpp"
 
 namespace uavwarp::detail {
 
@@ -46,6 +47,7 @@ class ResultsReader {
     at_ += sizeof v;
     return v;
   }
+  bool done() const { return at_ == b_.size(); }
   std::span<const std::byte> get_bytes() {
     const auto n = get<std::uint64_t>();
     if (at_ + n > b_.size()) throw InternalError("internal error: short end-of-run results");
@@ -68,10 +70,18 @@ struct Totals {
 // Every process hands rank 0 its results; rank 0 combines them (the fingerprint in actor-id
 // order, from the process that ran each actor), finishes the model with every process's share
 // and returns the run's statistics. The other processes return their own.
+//
+// A segment of a run in segments does the same, finishing the model only when it is the last, and
+// hands rank 0 its pending events and its actors' states as well: rank 0 builds the checkpoint.
 RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
                                  std::chrono::steady_clock::time_point t0) {
   Interconnect& ic = *setup.ic;
-  ic.finish();
+  SegmentOut* const seg = setup.out;
+  if (seg != nullptr)
+    cluster.drain_processes();
+  else
+    ic.finish();
+  const bool last = seg == nullptr || !(setup.options.end_time < setup.run_end);
   RankStats mine = cluster.remote;
   mine.events_committed = s.events_committed;
   mine.events_processed = s.events_processed;
@@ -94,9 +104,37 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
     out.put(c.primary);
     out.put(c.secondary);
   }
-  out.put_bytes(setup.model.final_share());
+  out.put_bytes(last ? setup.model.final_share() : std::vector<std::byte>());
+  std::vector<PendingEvent> pending;
+  if (seg != nullptr) {
+    pending = cluster.take_pending();
+    out.put(static_cast<std::uint64_t>(pending.size()));
+    for (const PendingEvent& p : pending) {
+      out.put(p.key);
+      out.put(p.dst);
+      out.put(p.type);
+      out.put(p.digest);
+      out.put_bytes(p.payload);
+    }
+    std::vector<std::byte> state;
+    for (ActorId a = 0; a < setup.actors.size(); ++a) {
+      const ActorBase* actor = setup.actors[a];
+      if (actor == nullptr) continue;
+      state.clear();
+      StateWriter w(state);
+      actor->save_state(w);
+      out.put(a);
+      out.put(actor->send_seq_);
+      out.put(actor->rng_.counter());
+      out.put_bytes(state);
+    }
+  }
   const std::vector<std::vector<std::byte>> all = ic.gather(out.bytes());
   if (setup.rank != 0) {
+    if (seg != nullptr) {  // what this process needs for the next segment: its own part
+      seg->fingerprint.assign(words.begin(), words.end());
+      seg->pending = std::move(pending);
+    }
     finish_stats(s, setup, t0);
     return s;
   }
@@ -137,6 +175,28 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
       add_rollback_cause(t.rollback_causes, std::move(c));
     }
     shares.push_back(in.get_bytes());
+    if (seg == nullptr) continue;
+    const auto n = in.get<std::uint64_t>();
+    for (std::uint64_t i = 0; i < n; ++i) {
+      PendingEvent p;
+      p.key = in.get<EventKey>();
+      p.dst = in.get<ActorId>();
+      p.type = in.get<MsgType>();
+      p.digest = in.get<std::uint64_t>();
+      const auto b = in.get_bytes();
+      p.payload.assign(b.begin(), b.end());
+      seg->pending.push_back(std::move(p));
+    }
+    seg->actors.resize(setup.actors.size());
+    while (!in.done()) {
+      const auto a = in.get<ActorId>();
+      if (a >= seg->actors.size()) throw InternalError("internal error: a checkpoint's actor id");
+      Checkpoint::ActorState& st = seg->actors[a];
+      st.send_seq = in.get<std::uint64_t>();
+      st.rng_counter = in.get<std::uint64_t>();
+      const auto b = in.get_bytes();
+      st.state.assign(b.begin(), b.end());
+    }
   }
   Fingerprint fp(setup.lp_of.size());
   for (std::size_t a = 0; a < setup.lp_of.size(); ++a) {
@@ -145,8 +205,15 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
     std::memcpy(w, words_of.data() + a * sizeof w, sizeof w);
     fp.set(a, w[0], w[1]);
   }
-  for (const auto& share : shares) setup.model.absorb_share(share);
-  t.fingerprint = fp.combine(cluster.sink.finish_model());
+  if (last)
+    for (const auto& share : shares) setup.model.absorb_share(share);
+  if (seg != nullptr) {  // the run in segments finishes the model after the last
+    const auto w = fp.words();
+    seg->fingerprint.assign(w.begin(), w.end());
+    sort_pending(seg->pending);
+  } else {
+    t.fingerprint = fp.combine(cluster.sink.finish_model());
+  }
   finish_stats(t, setup, t0);
   t.peak_rss_mb = 0;
   for (const RankStats& r : t.per_rank) t.peak_rss_mb = std::max(t.peak_rss_mb, r.peak_rss_mb);

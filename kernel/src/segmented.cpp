@@ -59,6 +59,27 @@ void add_counts(RunStats& t, const RunStats& p) {
     for (std::size_t i = 0; i < p.idle_seconds.size(); ++i) t.idle_seconds[i] += p.idle_seconds[i];
   }
   for (const RollbackCause& c : p.rollback_causes) add_rollback_cause(t.rollback_causes, c);
+  if (t.per_rank.size() != p.per_rank.size()) {
+    t.per_rank = p.per_rank;
+  } else {
+    for (std::size_t i = 0; i < p.per_rank.size(); ++i) {
+      RankStats& a = t.per_rank[i];
+      const RankStats& b = p.per_rank[i];
+      a.events_committed += b.events_committed;
+      a.events_processed += b.events_processed;
+      a.events_rolled_back += b.events_rolled_back;
+      a.rollbacks += b.rollbacks;
+      a.anti_messages += b.anti_messages;
+      a.messages_sent += b.messages_sent;
+      a.anti_messages_sent += b.anti_messages_sent;
+      a.messages_received += b.messages_received;
+      a.bytes_sent += b.bytes_sent;
+      a.bytes_received += b.bytes_received;
+      a.idle_seconds += b.idle_seconds;
+      a.wall_seconds += b.wall_seconds;
+      a.peak_rss_mb = std::max(a.peak_rss_mb, b.peak_rss_mb);
+    }
+  }
 }
 
 void restore_actors(const Setup& setup, const Checkpoint& cp) {
@@ -70,6 +91,7 @@ void restore_actors(const Setup& setup, const Checkpoint& cp) {
                           ": it was taken of another configuration");
   StateReader r;
   for (std::size_t i = 0; i < setup.actors.size(); ++i) {
+    if (setup.actors[i] == nullptr) continue;  // another process's
     ActorBase& a = *setup.actors[i];
     const auto& s = cp.actors[i];
     a.send_seq_ = s.send_seq;
@@ -88,7 +110,11 @@ void restore_actors(const Setup& setup, const Checkpoint& cp) {
                             std::to_string(e.dst) + ", which model '" + model + "' does not build");
 }
 
-void save_actors(const Setup& setup, Checkpoint& cp) {
+void save_actors(const Setup& setup, Checkpoint& cp, std::vector<Checkpoint::ActorState>&& gathered) {
+  if (!gathered.empty()) {  // across processes: gathered by the segment from every process
+    cp.actors = std::move(gathered);
+    return;
+  }
   cp.actors.resize(setup.actors.size());
   for (std::size_t i = 0; i < setup.actors.size(); ++i) {
     const ActorBase& a = *setup.actors[i];
@@ -106,23 +132,34 @@ void save_actors(const Setup& setup, Checkpoint& cp) {
 RunStats run_segmented(Setup& setup) {
   const RunOptions o = setup.options;
   Model& model = setup.model;
-  if (setup.ranks > 1)
-    throw RunError("checkpoints and resuming need a run of one process (this one has " +
-                   std::to_string(setup.ranks) + ")");
   if (!model.resumable())
     throw RunError("model '" + std::string(model.name()) +
                    "' cannot be checkpointed: it does not save its committed output's state "
                    "(Model::resumable)");
   const auto t0 = std::chrono::steady_clock::now();
+  // Across processes rank 0 writes every file and every checkpoint, and holds the one a run
+  // resumes from: it hands that to the others, each of which takes its own actors' part. The
+  // checkpoint knows nothing of processes, so it resumes with any number of them, or in one.
+  const bool root = setup.rank == 0;
   const Checkpoint* start = o.resume;
+  Checkpoint received;
+  if (setup.ranks > 1) {
+    std::vector<std::byte> bytes;
+    if (root && start != nullptr) bytes = encode_checkpoint(*start);
+    setup.ic->broadcast(bytes);
+    if (!root && !bytes.empty()) {
+      received = decode_checkpoint(bytes);
+      start = &received;
+    }
+  }
   if (start != nullptr) restore_actors(setup, *start);
   CommitSink sink(model, o, start != nullptr ? &start->message_log_bytes : nullptr);
-  ProfileWriter profile(o.mode == Mode::optimistic ? o.profile_path : std::string(),
+  ProfileWriter profile(o.mode == Mode::optimistic && root ? o.profile_path : std::string(),
                         model.output_status(), start != nullptr ? &start->profile_bytes : nullptr);
   setup.sink = &sink;
   setup.profile = &profile;
 
-  RunStats total = start != nullptr ? start->stats : RunStats{};
+  RunStats total = start != nullptr && root ? start->stats : RunStats{};
   const double wall_before = total.wall_seconds;
   const Time end = o.end_time, every = o.checkpoint_every;
   Time t = start != nullptr ? start->time : 0.0;
@@ -138,7 +175,8 @@ RunStats run_segmented(Setup& setup) {
     setup.options.end_time = seg_end;
     // The optimistic executor's state-saving epochs count from zero in each segment: an epoch
     // left from the last one could pass for a state saved in this one.
-    for (ActorBase* a : setup.actors) a->saved_epoch_ = ~std::uint64_t{0};
+    for (ActorBase* a : setup.actors)
+      if (a != nullptr) a->saved_epoch_ = ~std::uint64_t{0};
     setup.start = start;
     out = SegmentOut{};
     setup.out = &out;
@@ -148,15 +186,25 @@ RunStats run_segmented(Setup& setup) {
     const Time at = cut ? out.cut : seg_end;
     const bool interrupted = cut || (interrupt_requested(o) && at < end);
     if (!interrupted && !(at < end)) {
-      Fingerprint fp(setup.actors.size());
-      fp.load(out.fingerprint);
-      total.fingerprint = fp.combine(sink.finish_model());
+      if (root) {  // (across processes the others' parts of the model were absorbed already)
+        Fingerprint fp(setup.actors.size());
+        fp.load(out.fingerprint);
+        total.fingerprint = fp.combine(sink.finish_model());
+      }
       break;
+    }
+    if (!root) {  // what this process needs of the checkpoint: its own pending events
+      current.time = at;
+      current.fingerprint = std::move(out.fingerprint);
+      current.pending = std::move(out.pending);
+      start = &current;
+      t = at;
+      continue;
     }
     // A checkpoint at `at`: the files first, so that they hold at least what it records.
     Checkpoint next;
     next.time = at;
-    save_actors(setup, next);
+    save_actors(setup, next, std::move(out.actors));
     next.fingerprint = std::move(out.fingerprint);
     next.pending = std::move(out.pending);
     next.model_outputs = model.checkpoint_outputs();
@@ -185,6 +233,8 @@ RunStats run_segmented(Setup& setup) {
   setup.sink = nullptr;
   setup.profile = nullptr;
   finish_stats(total, setup, t0);
+  total.ranks = setup.ranks;
+  for (const RankStats& r : total.per_rank) total.peak_rss_mb = std::max(total.peak_rss_mb, r.peak_rss_mb);
   total.wall_seconds += wall_before;
   total.committed_events_per_second =
       total.wall_seconds > 0 ? static_cast<double>(total.events_committed) / total.wall_seconds

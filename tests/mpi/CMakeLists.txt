@@ -57,6 +57,18 @@ if(NOT UAVWARP_SANITIZE STREQUAL "address")
                        "${MPI_ENV};UAVWARP_EXPECT_ROLLBACKS=0")
 endif()
 
+# Checkpoints taken across processes and resumed by as many, by another count or by one process,
+# and runs killed at random moments (fewer under ASan).
+add_test(NAME mpi.checkpoints COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoints.sh
+         $<TARGET_FILE:uavwarp> ${PHOLD} ${SMALL})
+if(UAVWARP_SANITIZE STREQUAL "address")
+  set(KILLS 1)
+else()
+  set(KILLS 4)
+endif()
+set_tests_properties(mpi.checkpoints PROPERTIES TIMEOUT 600 PROCESSORS 2 LABELS mpi
+                     ENVIRONMENT "${MPI_ENV};UAVWARP_KILL_CYCLES=${KILLS}")
+
 add_test(NAME mpi.faults COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh $<TARGET_FILE:uavwarp> ${PHOLD})
 set_tests_properties(mpi.faults PROPERTIES TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${MPI_ENV}"
                      LABELS mpi)

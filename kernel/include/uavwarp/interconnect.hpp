@@ -49,6 +49,8 @@ class Interconnect {
   virtual std::vector<std::vector<std::byte>> gather(std::span<const std::byte> mine) = 0;
   // Blocking, every process: true when every process passed the same value.
   virtual bool agree(std::uint64_t value) = 0;
+  // Blocking, every process: rank 0's `bytes` replace every other process's.
+  virtual void broadcast(std::vector<std::byte>& bytes) = 0;
   // Blocking: waits until everything this process sent has left it (the end of a run).
   virtual void finish() = 0;
   // Ends every process of the run with this exit status, now (the caller has printed why).

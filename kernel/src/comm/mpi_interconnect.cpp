@@ -8,6 +8,7 @@
 // buffer is sized, and a matched message cannot be taken by another thread's probe.
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <deque>
 #include <memory>
@@ -149,6 +150,15 @@ class MpiInterconnect final : public Interconnect {
     std::uint64_t v[2] = {value, ~value}, m[2] = {0, 0};
     MPI_Allreduce(v, m, 2, MPI_UINT64_T, MPI_MAX, gvt_);
     return m[0] == value && m[1] == ~value;  // the largest and the smallest are this one
+  }
+  void broadcast(std::vector<std::byte>& bytes) override {
+    std::uint64_t n = bytes.size();
+    MPI_Bcast(&n, 1, MPI_UINT64_T, 0, gvt_);
+    bytes.resize(n);
+    // MPI counts are ints: a large checkpoint goes in pieces.
+    constexpr std::uint64_t kPiece = std::uint64_t{1} << 30;
+    for (std::uint64_t at = 0; at < n; at += kPiece)
+      MPI_Bcast(bytes.data() + at, static_cast<int>(std::min(kPiece, n - at)), MPI_BYTE, 0, gvt_);
   }
   void finish() override {
     for (auto& l : lanes_)

@@ -10,6 +10,7 @@
 // reduction is a collective, and only one may be in flight.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <optional>
@@ -26,6 +27,9 @@ class RankRounds {
     std::uint64_t round;
     double gvt;
   };
+
+  // end: the run's (its segment's) end time; once a round's GVT reaches it, no reduction starts.
+  explicit RankRounds(double end = kInf) : end_(end) {}
 
   // Advances the reduction of the round after the last completed one; returns it when it has
   // completed (the caller publishes it), nullopt otherwise or when another worker is driving.
@@ -46,8 +50,13 @@ class RankRounds {
  private:
   template <class Hint>
   std::optional<Completed> step(GvtRounds& rounds, Interconnect& ic, Hint& hint) {
-    const std::uint64_t r = rounds.done() + 1;
+    // A round completed here may not be published yet (its caller is still at it): it must not
+    // be reduced again, or this process would start one reduction more than the others. Nor may
+    // any start after a round that reached the end: the others start none, and the collectives
+    // that follow the run (a checkpoint's, the results' gather) would pair with it.
+    const std::uint64_t r = std::max(rounds.done(), completed_) + 1;
     if (!reducing_) {
+      if (!(last_gvt_ < end_)) return std::nullopt;
       if (rounds.started() < r) return std::nullopt;
       const std::optional<GvtRounds::Part> p = rounds.part(r);
       if (!p) return std::nullopt;
@@ -66,13 +75,18 @@ class RankRounds {
     reducing_ = false;
     slowest_.store(all.mins[1], std::memory_order_relaxed);
     if (all.sums[0] != all.sums[1]) return std::nullopt;  // in transit: the next poll asks again
+    completed_ = r;
+    last_gvt_ = all.mins[0];
     return Completed{r, all.mins[0]};
   }
 
   std::atomic_flag busy_;
-  bool reducing_ = false;  // under busy_
+  bool reducing_ = false;       // under busy_, as are the two below
+  std::uint64_t completed_ = 0;  // the latest round whose reduction completed
+  double last_gvt_ = -kInf;      // its GVT
   std::atomic<std::uint64_t> reductions_{0};
   std::atomic<double> slowest_{kInf};  // unknown before the first reduction: no bound
+  double end_;
 };
 
 }  // namespace uavwarp::detail

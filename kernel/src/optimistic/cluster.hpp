@@ -38,15 +38,39 @@ class Cluster {
       sh.worker_of_lp[l].store(w, std::memory_order_relaxed);
       if (here) workers[w]->add_lp(sh.lp_store.back().get());
     }
-    if (const Checkpoint* start = setup.start) {  // a run in segments (one process)
+    if (const Checkpoint* start = setup.start) {  // a run in segments
       for (const PendingEvent& p : start->pending)
-        workers[sh.worker_of_lp[setup.lp_of[p.dst]].load()]->inject(p);
+        if (setup.local(p.dst)) workers[sh.worker_of_lp[setup.lp_of[p.dst]].load()]->inject(p);
       sh.fp.load(start->fingerprint);
     } else {
       for (ActorId a = 0; a < setup.actors.size(); ++a)
         if (setup.local(a)) workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
     }
     for (auto& w : workers) w->flush_sends();
+  }
+
+  // A run in segments across processes, after the workers have stopped: what they sent each
+  // other is still on its way (events at or after the segment's end, and their anti-messages).
+  // Every process sends what its workers hold, then takes in what arrives until the sums over all
+  // processes of records sent and received agree; each pass of that test is one reduction, and
+  // every process sees the same sums, so all make the same passes.
+  void drain_processes() {
+    for (auto& w : workers) w->flush_sends();
+    Interconnect& ic = *sh.setup.ic;
+    for (;;) {
+      Interconnect::Reduction mine, all;
+      for (auto& w : workers) {
+        w->receive_remaining();
+        mine.sums[0] += w->remote_sent();
+        mine.sums[1] += w->remote_received();
+      }
+      ic.start_reduction(mine);
+      while (!ic.test_reduction(all))
+        for (auto& w : workers) w->receive_remaining();
+      if (all.sums[0] == all.sums[1]) break;
+    }
+    for (auto& w : workers) w->receive_remaining();
+    ic.finish();
   }
 
   // A run in segments, after the workers have stopped: every pending positive that no

@@ -78,7 +78,7 @@ struct Shared {
   GvtRounds rounds;
   // Across processes (setup.ranks > 1): the other processes, and the rounds' reduction over them.
   Interconnect* ic = setup.ic;
-  RankRounds rank_rounds;
+  RankRounds rank_rounds{setup.options.end_time};
   LoadBalancer balancer;
   MemoryThrottle throttle;
 

@@ -156,6 +156,10 @@ class Worker final : public Engine {
     in_init_ = false;
   }
 
+  // Across processes, at a segment's end with every worker stopped (Cluster::drain_processes):
+  // takes in whatever other processes sent this worker.
+  void receive_remaining() { receive_from_processes(); }
+
   // Resuming: one pending event of the checkpoint, for an LP of this worker.
   void inject(const PendingEvent& p) {
     push_pending(make_event(p, [&](std::size_t n) { return pool_.allocate(n); }));
