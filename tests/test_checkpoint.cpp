@@ -518,7 +518,11 @@ TEST(CheckpointCli, SigkillAtRandomMomentsThenResumeGivesTheWholeRun) {
 TEST(CheckpointCli, SigintInEveryModeLeavesAResumableRun) {
   TempDir dir;
   const auto want = reference(1, dir.path());
+  // Sanitized builds (UAVWARP_TEST_SEEDS set, about ten times slower) take the optimistic mode
+  // only: its workers' pause for the cut is the threaded part; the release build runs all three.
+  const bool sanitized = std::getenv("UAVWARP_TEST_SEEDS") != nullptr;
   for (const std::string mode : {"sequential", "lockstep", "optimistic"}) {
+    if (sanitized && mode != "optimistic") continue;
     const fs::path out = dir.path() / ("int-" + mode);
     const Started p = start(paper_run(mode, 2, 1, out, "100000"), dir.path());
     ASSERT_TRUE(wait_for(out / "utility.csv")) << mode;

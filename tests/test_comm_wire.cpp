@@ -162,10 +162,15 @@ TEST(RemoteTwins, EveryAntiMessageMeetsItsOwnPositiveInAnyArrivalOrder) {
     EXPECT_EQ(twins.live(), uncancelled);
     EXPECT_EQ(twins.held(), 0u);
     EXPECT_GT(held_at_most, 0u) << "some anti-messages came first";
-    // GVT passes time 25: the positives below it are forgotten, the others stay findable.
+    // The positives below time 25 are committed and freed (forgotten one by one, as the worker
+    // does); the others stay findable.
     std::size_t below = 0;
-    for (int i = 0; i < ids; ++i) below += !anti[i] && positive[i]->key_.time < 25.0;
-    EXPECT_EQ(twins.forget_below(25.0), below);
+    for (int i = 0; i < ids; ++i) {
+      if (anti[i] || !(positive[i]->key_.time < 25.0)) continue;
+      twins.forget(positive[i]);
+      ++below;
+    }
+    EXPECT_GT(below, 0u);
     EXPECT_EQ(twins.live(), uncancelled - below);
     for (int i = 0; i < ids; ++i) {
       if (anti[i] || positive[i]->key_.time < 25.0) continue;

@@ -85,8 +85,9 @@ using uwcli::UsageError;
 uavwarp::Interconnect* g_ranks = nullptr;
 bool g_failed_everywhere = false;
 
-// SIGINT and SIGTERM during a run of one process: the first asks the run to stop cleanly
-// (RunOptions::interrupt), a second exits at once. Lock-free atomics: safe in a signal handler.
+// SIGINT and SIGTERM during a run of one process, or of several with checkpoints: the first asks
+// the run to stop cleanly (RunOptions::interrupt), a second exits at once. Lock-free atomics: safe
+// in a signal handler.
 std::atomic<bool> g_interrupt{false};
 std::atomic<int> g_interrupt_signal{0};
 
@@ -104,12 +105,18 @@ void catch_interrupts() {
   ::sigaction(SIGTERM, &sa, nullptr);
 }
 
-// 130 for SIGINT, 143 for SIGTERM, as a shell reports a process its signal ended.
+// 130 for SIGINT, 143 for SIGTERM, as a shell reports a process its signal ended. Across
+// processes rank 0 may have had none (another process was signalled): 143, SIGTERM being what
+// mpirun passes on.
 int interrupted_exit_code() {
-  return 128 + g_interrupt_signal.load();
+  const int sig = g_interrupt_signal.load();
+  return 128 + (sig != 0 ? sig : SIGTERM);
 }
 const char* interrupt_name() {
-  return g_interrupt_signal.load() == SIGTERM ? "SIGTERM" : "SIGINT";
+  const int sig = g_interrupt_signal.load();
+  return sig == 0         ? "a signal to another process of the run"
+         : sig == SIGTERM ? "SIGTERM"
+                          : "SIGINT";
 }
 // The output directory or a file in it could not be set up after the configuration was accepted:
 // exit 1.
@@ -374,9 +381,10 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
     c.options.interconnect = g_ranks;
   }
 
-  // A run of one process stops cleanly on SIGINT or SIGTERM. (Across processes the launcher's
-  // signals end every process, as before: they would first have to agree where to stop.)
-  if (g_ranks == nullptr) {
+  // A run of one process stops cleanly on SIGINT or SIGTERM. Across processes so does a run with
+  // checkpoints: its processes agree on a cut through the GVT rounds and write a checkpoint
+  // there. (Without, the launcher's signals end every process, as before.)
+  if (g_ranks == nullptr || !ckpt_dir.empty()) {
     catch_interrupts();
     c.options.interrupt = &g_interrupt;
   }
@@ -395,6 +403,8 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
     }
   }
   if (!root) {
+    // Interrupted, this process says nothing and ends with 0: rank 0 reports, and a non-zero exit
+    // here would have mpirun end rank 0 while it writes the results.
     uavwarp::run(*c.model, c.options);
     return 0;
   }
@@ -490,6 +500,7 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
                      "\"status\": \"interrupted\"; no checkpoint was written (--checkpoint-every "
                      "makes a run resumable), so to finish, run it again\n",
                      interrupt_name(), stats.gvt_reached, stats.end_time);
+      g_failed_everywhere = true;  // every process knows: no MPI_Abort for this exit status
       return interrupted_exit_code();
     }
   } catch (const uavwarp::OutputError& e) {

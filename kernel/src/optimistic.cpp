@@ -81,7 +81,13 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
     cluster.drain_processes();
   else
     ic.finish();
-  const bool last = seg == nullptr || !(setup.options.end_time < setup.run_end);
+  // Interrupted (every process agreed on the cut): the segment ended early, at the cut.
+  const Time cut = cluster.sh.cut_published.load(std::memory_order_relaxed)
+                       ? cluster.sh.cut_end.load(std::memory_order_relaxed)
+                       : kInf;
+  if (seg != nullptr && cut < setup.options.end_time) seg->cut = cut;
+  const bool last = seg == nullptr ||
+                    (!(cut < setup.options.end_time) && !(setup.options.end_time < setup.run_end));
   RankStats mine = cluster.remote;
   mine.events_committed = s.events_committed;
   mine.events_processed = s.events_processed;

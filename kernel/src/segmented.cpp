@@ -110,7 +110,8 @@ void restore_actors(const Setup& setup, const Checkpoint& cp) {
                             std::to_string(e.dst) + ", which model '" + model + "' does not build");
 }
 
-void save_actors(const Setup& setup, Checkpoint& cp, std::vector<Checkpoint::ActorState>&& gathered) {
+void save_actors(const Setup& setup, Checkpoint& cp,
+                 std::vector<Checkpoint::ActorState>&& gathered) {
   if (!gathered.empty()) {  // across processes: gathered by the segment from every process
     cp.actors = std::move(gathered);
     return;
@@ -184,7 +185,9 @@ RunStats run_segmented(Setup& setup) {
     add_counts(total, part);
     const bool cut = out.cut < seg_end;
     const Time at = cut ? out.cut : seg_end;
-    const bool interrupted = cut || (interrupt_requested(o) && at < end);
+    // (Across processes only a cut counts, which every process agreed on; one that was signalled
+    // as its segment ended goes on, and the next segment's first GVT round carries its request.)
+    const bool interrupted = cut || (setup.ranks == 1 && interrupt_requested(o) && at < end);
     if (!interrupted && !(at < end)) {
       if (root) {  // (across processes the others' parts of the model were absorbed already)
         Fingerprint fp(setup.actors.size());
@@ -194,6 +197,11 @@ RunStats run_segmented(Setup& setup) {
       break;
     }
     if (!root) {  // what this process needs of the checkpoint: its own pending events
+      if (interrupted) {
+        total.interrupted = true;
+        total.gvt_reached = at;
+        break;
+      }
       current.time = at;
       current.fingerprint = std::move(out.fingerprint);
       current.pending = std::move(out.pending);
@@ -234,7 +242,8 @@ RunStats run_segmented(Setup& setup) {
   setup.profile = nullptr;
   finish_stats(total, setup, t0);
   total.ranks = setup.ranks;
-  for (const RankStats& r : total.per_rank) total.peak_rss_mb = std::max(total.peak_rss_mb, r.peak_rss_mb);
+  for (const RankStats& r : total.per_rank)
+    total.peak_rss_mb = std::max(total.peak_rss_mb, r.peak_rss_mb);
   total.wall_seconds += wall_before;
   total.committed_events_per_second =
       total.wall_seconds > 0 ? static_cast<double>(total.events_committed) / total.wall_seconds

@@ -62,12 +62,12 @@ endif()
 add_test(NAME mpi.checkpoints COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoints.sh
          $<TARGET_FILE:uavwarp> ${PHOLD} ${SMALL})
 if(UAVWARP_SANITIZE STREQUAL "address")
-  set(KILLS 1)
+  set(CHECKPOINTS_ENV "UAVWARP_KILL_CYCLES=1;UAVWARP_CHECKPOINTS_QUICK=1")
 else()
-  set(KILLS 4)
+  set(CHECKPOINTS_ENV "UAVWARP_KILL_CYCLES=3")
 endif()
 set_tests_properties(mpi.checkpoints PROPERTIES TIMEOUT 600 PROCESSORS 2 LABELS mpi
-                     ENVIRONMENT "${MPI_ENV};UAVWARP_KILL_CYCLES=${KILLS}")
+                     ENVIRONMENT "${MPI_ENV};${CHECKPOINTS_ENV}")
 
 add_test(NAME mpi.faults COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh $<TARGET_FILE:uavwarp> ${PHOLD})
 set_tests_properties(mpi.faults PROPERTIES TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${MPI_ENV}"

@@ -3,8 +3,10 @@
 # a checkpoint taken with R processes by R, another count, or one process (and the other way
 # round), give the fingerprint, message log and output files of one uninterrupted process.
 #   checkpoints.sh UAVWARP PHOLD_CONFIG SMALL_CONFIG
-# UAVWARP_KILL_CYCLES (default 4): how many runs are killed with SIGKILL at a random moment.
+# UAVWARP_KILL_CYCLES (default 3): how many runs are killed with SIGKILL at a random moment.
+# UAVWARP_CHECKPOINTS_QUICK=1 (the sanitizer builds): one case of each kind.
 set -euo pipefail
+quick=${UAVWARP_CHECKPOINTS_QUICK:-0}
 bin=$1 phold=$2 small=$3
 mpi=(mpirun --oversubscribe --allow-run-as-root)
 work=$(mktemp -d)
@@ -75,7 +77,9 @@ launch 2 run "$phold" --mode optimistic --threads 1 --lps 8 --quiet --out "$work
 same "phold, 2 processes, checkpoint every 7" "$work/p" "$work/p2"
 n=$(ls "$work"/p2/checkpoints/checkpoint-*.uwc | wc -l)
 [ "$n" -eq 5 ] || fail "phold, 2 processes: $n checkpoints (at 7, 14, ... 35), expected 5"
-for r in 3 1 0; do
+resumers=(3 1 0)
+[ "$quick" = 1 ] && resumers=(3)
+for r in "${resumers[@]}"; do
   killed_copy "$work/p2" "$work/p2r$r"
   launch "$r" resume "$work/p2r$r" --threads 2 --lps 12 --quiet
   same "phold, taken by 2 processes, resumed by $r" "$work/p" "$work/p2r$r"
@@ -98,11 +102,62 @@ killed_copy "$work/u2" "$work/u2r3"
 launch 3 resume "$work/u2r3" --threads 1 --lps 12 --quiet
 same "small, taken by 2 processes, resumed by 3" "$work/u" "$work/u2r3"
 
-# --- SIGKILL of every process of the run at a random moment, then a resume by another count.
-K=()  # phold.toml: about 2 s under mpirun here
+# --- phold.toml (about 2 s under mpirun here) stopped by a signal, then killed at random moments.
+# A quarter of it in the sanitizer builds, which run it about ten times slower.
+K=()
+[ "$quick" = 1 ] && K=(--set run.end_time=100)
 "$bin" run "$phold" --mode sequential --quiet --out "$work/k" --message-log "$work/k.log" "${K[@]}"
+
+# SIGTERM to one process (each rank in turn): every process stops at a cut they agree on, rank 0
+# writes a checkpoint there and stats.json says interrupted; mpirun passes on rank 0's 143.
+victims=(0 1)
+[ "$quick" = 1 ] && victims=(1)
+for victim in "${victims[@]}"; do
+  d="$work/t$victim"
+  "${mpi[@]}" -np 2 "$bin" run "$phold" --mode optimistic --threads 1 --quiet --out "$d" \
+    --message-log "$d.log" --checkpoint-every 20 "${K[@]}" >"$d.txt" 2>&1 &
+  launcher=$!
+  sleep 1
+  pid=$(pgrep -P "$launcher" -f "uavwarp run" | sort -n | sed -n "$((victim + 1))p")
+  kill -TERM "$pid"
+  rc=0
+  wait "$launcher" || rc=$?
+  if [ -f "$d/stats.json" ] && grep -q '"status": "complete"' "$d/stats.json"; then
+    echo "SIGTERM to rank $victim: the run had finished"
+  else
+    [ "$rc" -eq 143 ] || fail "SIGTERM to rank $victim: mpirun exit $rc, expected 143: $(cat "$d.txt")"
+    grep -q '"status": "interrupted"' "$d/stats.json" || fail "SIGTERM to rank $victim: stats.json"
+    want="interrupted (SIGTERM)"
+    [ "$victim" -eq 0 ] || want="interrupted (a signal to another process of the run)"
+    grep -qF "$want" "$d.txt" || fail "SIGTERM to rank $victim: no '$want': $(cat "$d.txt")"
+    grep -q "continue with: uavwarp resume" "$d.txt" || fail "SIGTERM to rank $victim: no resume command"
+    launch 3 resume "$d" --quiet
+  fi
+  same "phold, SIGTERM to rank $victim, resumed by 3" "$work/k" "$d"
+done
+
+# Ctrl-C to mpirun: it passes SIGTERM to every rank a second later and SIGKILL one more second
+# on, so the run stops cleanly if it can within that second, and is resumable either way.
+if [ "$quick" != 1 ]; then
+  d="$work/c"
+  "${mpi[@]}" -np 2 "$bin" run "$phold" --mode optimistic --threads 1 --quiet --out "$d" \
+    --message-log "$d.log" --checkpoint-every 20 "${K[@]}" >"$d.txt" 2>&1 &
+  launcher=$!
+  sleep 1
+  kill -INT "$launcher"
+  wait "$launcher" || true
+  if grep -q '"status": "interrupted"' "$d/stats.json" 2>/dev/null; then
+    echo "Ctrl-C to mpirun: stopped cleanly at $(grep -o '"gvt_reached": [0-9.e+-]*' "$d/stats.json")"
+  else
+    echo "Ctrl-C to mpirun: ended by mpirun before the cut"
+  fi
+  [ -f "$d/stats.json" ] && grep -q '"status": "complete"' "$d/stats.json" || launch 2 resume "$d" --quiet
+  same "phold, Ctrl-C to mpirun, resumed by 2" "$work/k" "$d"
+fi
+
+# SIGKILL of every process of the run at a random moment, then a resume by another count.
 counts=(2 3 0 1)
-for i in $(seq "${UAVWARP_KILL_CYCLES:-4}"); do
+for i in $(seq "${UAVWARP_KILL_CYCLES:-3}"); do
   d="$work/k$i"
   "${mpi[@]}" -np 2 "$bin" run "$phold" --mode optimistic --threads 1 --quiet --out "$d" \
     --message-log "$d.log" --checkpoint-every 20 "${K[@]}" >"$d.txt" 2>&1 &

@@ -5,8 +5,10 @@
 // Who calls what, which is what an implementation may rely on: send() and receive() for local
 // worker w only from worker w's thread (each worker talks to the others on its own channel); the
 // reductions from one thread at a time (the kernel hands the GVT driver from worker to worker
-// under a flag); to_root()/at_root() from the commit thread; gather(), agree() and finish() on
-// the caller's thread, with no worker running.
+// under a flag); to_root()/at_root() and all_max() from the commit thread; gather(), agree(),
+// broadcast() and finish() on the caller's thread, with no worker running. Between the segments
+// of a checkpointed run, with no worker running, the caller's thread also receives for every
+// worker and drives reductions (draining what is still in transit).
 #pragma once
 
 #include <cstddef>
@@ -33,7 +35,7 @@ class Interconnect {
   // GVT: one non-blocking all-reduce at a time; every process starts the same sequence of them.
   // sums[i] are added over the processes, mins[i] take the smallest.
   struct Reduction {
-    std::uint64_t sums[2] = {0, 0};
+    std::uint64_t sums[3] = {0, 0, 0};
     double mins[2] = {0, 0};
   };
   virtual void start_reduction(const Reduction& mine) = 0;
@@ -51,6 +53,9 @@ class Interconnect {
   virtual bool agree(std::uint64_t value) = 0;
   // Blocking, every process: rank 0's `bytes` replace every other process's.
   virtual void broadcast(std::vector<std::byte>& bytes) = 0;
+  // Blocking, every process: the largest of the values passed. From the commit thread while the
+  // workers wait (an interrupted run's cut), on traffic of its own.
+  virtual double all_max(double value) = 0;
   // Blocking: waits until everything this process sent has left it (the end of a run).
   virtual void finish() = 0;
   // Ends every process of the run with this exit status, now (the caller has printed why).

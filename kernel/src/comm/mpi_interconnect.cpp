@@ -2,7 +2,8 @@
 //
 // Each kind of traffic has its own communicator, so that a probe for one never matches another:
 // events (tag = the receiving worker, so that each worker probes only for its own, from any
-// process), committed output to rank 0, and the GVT reductions. Sends are MPI_Isend from a buffer
+// process), committed output to rank 0, the GVT reductions (and the collectives between a
+// checkpointed run's segments), and an interrupted run's cut. Sends are MPI_Isend from a buffer
 // the lane keeps until the request completes; completed buffers are reused, so once warm a send
 // allocates nothing. Receives are MPI_Improbe then MPI_Mrecv: the size is known before the
 // buffer is sized, and a matched message cannot be taken by another thread's probe.
@@ -85,9 +86,11 @@ class MpiInterconnect final : public Interconnect {
     MPI_Comm_dup(MPI_COMM_WORLD, &events_);
     MPI_Comm_dup(MPI_COMM_WORLD, &output_);
     MPI_Comm_dup(MPI_COMM_WORLD, &gvt_);
+    MPI_Comm_dup(MPI_COMM_WORLD, &control_);
   }
   ~MpiInterconnect() override {
     finish();
+    MPI_Comm_free(&control_);
     MPI_Comm_free(&gvt_);
     MPI_Comm_free(&output_);
     MPI_Comm_free(&events_);
@@ -106,7 +109,7 @@ class MpiInterconnect final : public Interconnect {
 
   void start_reduction(const Reduction& mine) override {
     in_ = mine;
-    MPI_Iallreduce(in_.sums, out_.sums, 2, MPI_UINT64_T, MPI_SUM, gvt_, &reqs_[0]);
+    MPI_Iallreduce(in_.sums, out_.sums, 3, MPI_UINT64_T, MPI_SUM, gvt_, &reqs_[0]);
     MPI_Iallreduce(in_.mins, out_.mins, 2, MPI_DOUBLE, MPI_MIN, gvt_, &reqs_[1]);
   }
   bool test_reduction(Reduction& out) override {
@@ -160,6 +163,11 @@ class MpiInterconnect final : public Interconnect {
     for (std::uint64_t at = 0; at < n; at += kPiece)
       MPI_Bcast(bytes.data() + at, static_cast<int>(std::min(kPiece, n - at)), MPI_BYTE, 0, gvt_);
   }
+  double all_max(double value) override {
+    double m = value;
+    MPI_Allreduce(&value, &m, 1, MPI_DOUBLE, MPI_MAX, control_);
+    return m;
+  }
   void finish() override {
     for (auto& l : lanes_)
       if (l) l->wait_all();
@@ -179,7 +187,7 @@ class MpiInterconnect final : public Interconnect {
   }
 
   unsigned rank_ = 0, size_ = 1;
-  MPI_Comm events_, output_, gvt_;
+  MPI_Comm events_, output_, gvt_, control_;
   std::vector<std::unique_ptr<Lane>> lanes_ = std::vector<std::unique_ptr<Lane>>(1024);
   Lane root_lane_;
   Reduction in_, out_;

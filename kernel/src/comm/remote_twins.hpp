@@ -7,8 +7,8 @@
 // but its anti-message for the first copy travels on the same ordered link ahead of the second.
 // So the table maps an id to one event. An anti-message that arrives before its positive (a
 // transport that forwards, or links that do not keep order between them) is held until the
-// positive comes, which it then cancels on arrival. Positives leave the table when cancelled or
-// when GVT passes them (they can no longer be cancelled), in forget_below().
+// positive comes, which it then cancels on arrival. Positives leave the table when cancelled, or
+// in forget() when the worker frees them (committed: they can no longer be cancelled).
 //
 // Open addressing with linear probing and backward-shift deletion: no allocation once the table
 // has grown to the number of uncommitted remote events, and no tombstones to sweep.
@@ -63,25 +63,9 @@ class RemoteTwins {
     return {Outcome::held, nullptr};
   }
 
-  // Positives below gvt can no longer be cancelled; returns how many were forgotten. Held
-  // anti-messages stay: their positive is still on its way (it is in transit, so GVT is at or
-  // below it).
-  std::size_t forget_below(Time gvt) {
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < live_.slots.size();) {
-      Slot& s = live_.slots[i];
-      if (s.ev != nullptr && s.ev->key_.time < gvt) {
-        erase(live_, &s);  // shifts a later entry into i: look at i again
-        ++n;
-      } else {
-        ++i;
-      }
-    }
-    return n;
-  }
-
-  // A positive that can no longer be cancelled (committed early, below the safe horizon) and is
-  // about to be freed: it leaves the table, if it is there.
+  // A positive that can no longer be cancelled (committed) and is about to be freed: it leaves
+  // the table, if it is there. (A sweep at each GVT would visit the whole table; this is one
+  // probe per freed remote event.)
   void forget(const Event* p) {
     if (Slot* s = find(live_, p->key_, p->dst_); s != nullptr && s->ev == p) erase(live_, s);
   }

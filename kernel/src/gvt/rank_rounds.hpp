@@ -29,7 +29,17 @@ class RankRounds {
   };
 
   // end: the run's (its segment's) end time; once a round's GVT reaches it, no reduction starts.
-  explicit RankRounds(double end = kInf) : end_(end) {}
+  // interrupt: RunOptions::interrupt (null: none), which every reduction carries: once any
+  // process's is set, every process learns it from the same reduction (interrupt_agreed()).
+  explicit RankRounds(double end = kInf, const std::atomic<bool>* interrupt = nullptr)
+      : end_(end), interrupt_(interrupt) {}
+
+  // An interrupted run's cut moves the end down, before any worker runs on to it.
+  void lower_end(double end) {
+    end_.store(std::min(end_.load(std::memory_order_relaxed), end), std::memory_order_relaxed);
+  }
+  // Some process was interrupted before the run reached its end, as every process sees it.
+  bool interrupt_agreed() const { return interrupt_agreed_.load(std::memory_order_acquire); }
 
   // Advances the reduction of the round after the last completed one; returns it when it has
   // completed (the caller publishes it), nullopt otherwise or when another worker is driving.
@@ -56,7 +66,7 @@ class RankRounds {
     // that follow the run (a checkpoint's, the results' gather) would pair with it.
     const std::uint64_t r = std::max(rounds.done(), completed_) + 1;
     if (!reducing_) {
-      if (!(last_gvt_ < end_)) return std::nullopt;
+      if (!(last_gvt_ < end_.load(std::memory_order_relaxed))) return std::nullopt;
       if (rounds.started() < r) return std::nullopt;
       const std::optional<GvtRounds::Part> p = rounds.part(r);
       if (!p) return std::nullopt;
@@ -65,6 +75,7 @@ class RankRounds {
       mine.sums[1] = p->received;
       mine.mins[0] = p->min;
       mine.mins[1] = hint();
+      mine.sums[2] = interrupt_ != nullptr && interrupt_->load(std::memory_order_relaxed) ? 1 : 0;
       ic.start_reduction(mine);
       reducing_ = true;
       reductions_.fetch_add(1, std::memory_order_relaxed);
@@ -74,19 +85,25 @@ class RankRounds {
     if (!ic.test_reduction(all)) return std::nullopt;
     reducing_ = false;
     slowest_.store(all.mins[1], std::memory_order_relaxed);
-    if (all.sums[0] != all.sums[1]) return std::nullopt;  // in transit: the next poll asks again
+    const bool complete = all.sums[0] == all.sums[1];
+    // A round that reaches the end completes the run: an interrupt it carries comes too late.
+    if (all.sums[2] != 0 && !(complete && !(all.mins[0] < end_.load(std::memory_order_relaxed))))
+      interrupt_agreed_.store(true, std::memory_order_release);
+    if (!complete) return std::nullopt;  // in transit: the next poll asks again
     completed_ = r;
     last_gvt_ = all.mins[0];
     return Completed{r, all.mins[0]};
   }
 
   std::atomic_flag busy_;
-  bool reducing_ = false;       // under busy_, as are the two below
+  bool reducing_ = false;        // under busy_, as are the two below
   std::uint64_t completed_ = 0;  // the latest round whose reduction completed
   double last_gvt_ = -kInf;      // its GVT
   std::atomic<std::uint64_t> reductions_{0};
   std::atomic<double> slowest_{kInf};  // unknown before the first reduction: no bound
-  double end_;
+  std::atomic<double> end_;
+  const std::atomic<bool>* interrupt_;
+  std::atomic<bool> interrupt_agreed_{false};
 };
 
 }  // namespace uavwarp::detail

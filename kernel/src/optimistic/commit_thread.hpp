@@ -62,7 +62,15 @@ class CommitThread {
       const bool remote_done =
           std::find(remote_final_.begin(), remote_final_.end(), false) == remote_final_.end();
       collect_pass(all_done ? kInf : -kInf);
-      if (all_done && (remote_done || sh_.failed())) break;
+      // Interrupted across processes, a run in segments cuts once every process knows of it
+      // (RankRounds::interrupt_agreed), at the latest time any worker of any process ran at.
+      // Each process takes part, even one whose workers finished meanwhile: the others wait for
+      // it in the cut's collective.
+      const bool cut_owed = ic_ != nullptr && sh_.setup.out != nullptr && !sh_.failed() &&
+                            sh_.rank_rounds.interrupt_agreed() &&
+                            !sh_.cut_published.load(std::memory_order_relaxed);
+      if (cut_owed) arrange_cut();
+      if (all_done && !cut_owed && (remote_done || sh_.failed())) break;
       if (ic_ != nullptr) watch();
       if (progress_.due()) {
         std::uint64_t c = 0, p = 0;
@@ -220,8 +228,10 @@ class CommitThread {
         return;
       high = std::max(high, s.high_water.load(std::memory_order_relaxed));
     }
+    if (ic_ != nullptr) high = ic_->all_max(high);  // every process is here, its workers paused
     Time end = sh_.setup.options.end_time;
     if (high > -kInf) end = std::min(end, std::nextafter(high, kInf));
+    sh_.rank_rounds.lower_end(end);
     sh_.cut_end.store(end, std::memory_order_relaxed);
     sh_.cut_published.store(true, std::memory_order_release);
   }
