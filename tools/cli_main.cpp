@@ -381,10 +381,9 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
     c.options.interconnect = g_ranks;
   }
 
-  // A run of one process stops cleanly on SIGINT or SIGTERM. Across processes so does a run with
-  // checkpoints: its processes agree on a cut through the GVT rounds and write a checkpoint
-  // there. (Without, the launcher's signals end every process, as before.)
-  if (g_ranks == nullptr || !ckpt_dir.empty()) {
+  // SIGINT or SIGTERM stops a run cleanly; across processes, to any of them: the processes agree
+  // on a cut through the GVT rounds (and write a checkpoint there, with checkpoints on).
+  {
     catch_interrupts();
     c.options.interrupt = &g_interrupt;
   }

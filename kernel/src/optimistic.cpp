@@ -73,21 +73,22 @@ struct Totals {
 //
 // A segment of a run in segments does the same, finishing the model only when it is the last, and
 // hands rank 0 its pending events and its actors' states as well: rank 0 builds the checkpoint.
+// An interrupted run (its processes agreed on a cut) ends there: rank 0 lets the model close its
+// streams (Model::interrupted) instead of finishing it.
 RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
                                  std::chrono::steady_clock::time_point t0) {
   Interconnect& ic = *setup.ic;
   SegmentOut* const seg = setup.out;
-  if (seg != nullptr)
-    cluster.drain_processes();
-  else
-    ic.finish();
-  // Interrupted (every process agreed on the cut): the segment ended early, at the cut.
+  // What is still in transit is taken in, even where it is dropped: a send the receiver never
+  // matches may never complete (a large message waits for it), and the collectives below would
+  // wait for that process.
+  cluster.drain_processes();
   const Time cut = cluster.sh.cut_published.load(std::memory_order_relaxed)
                        ? cluster.sh.cut_end.load(std::memory_order_relaxed)
                        : kInf;
-  if (seg != nullptr && cut < setup.options.end_time) seg->cut = cut;
-  const bool last = seg == nullptr ||
-                    (!(cut < setup.options.end_time) && !(setup.options.end_time < setup.run_end));
+  const bool cut_early = cut < setup.options.end_time;
+  if (seg != nullptr && cut_early) seg->cut = cut;
+  const bool last = !cut_early && (seg == nullptr || !(setup.options.end_time < setup.run_end));
   RankStats mine = cluster.remote;
   mine.events_committed = s.events_committed;
   mine.events_processed = s.events_processed;
@@ -217,6 +218,11 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
     const auto w = fp.words();
     seg->fingerprint.assign(w.begin(), w.end());
     sort_pending(seg->pending);
+  } else if (cut_early) {
+    t.interrupted = true;
+    t.gvt_reached = cut;
+    cluster.sink.interrupt_model(cut);
+    t.fingerprint = fp.combine(0);
   } else {
     t.fingerprint = fp.combine(cluster.sink.finish_model());
   }

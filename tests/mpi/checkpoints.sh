@@ -136,6 +136,28 @@ for victim in "${victims[@]}"; do
   same "phold, SIGTERM to rank $victim, resumed by 3" "$work/k" "$d"
 done
 
+# Without checkpoints, SIGTERM to one rank ends every rank at the agreed cut too: stats.json says
+# interrupted at gvt_reached, and the trace and message log are those of a run to that time.
+d="$work/n"
+"${mpi[@]}" -np 2 "$bin" run "$phold" --mode optimistic --threads 1 --quiet --out "$d" \
+  --message-log "$d.log" --set phold.trace=true "${K[@]}" >"$d.txt" 2>&1 &
+launcher=$!
+sleep 1
+kill -TERM "$(pgrep -P "$launcher" -f "uavwarp run" | sort -n | tail -1)"
+rc=0
+wait "$launcher" || rc=$?
+if grep -q '"status": "interrupted"' "$d/stats.json" 2>/dev/null; then
+  [ "$rc" -eq 143 ] || fail "SIGTERM without checkpoints: mpirun exit $rc, expected 143"
+  at=$(python3 -c "import json, sys; print(repr(json.load(open(sys.argv[1]))['gvt_reached']))" "$d/stats.json")
+  "$bin" run "$phold" --mode sequential --quiet --out "$work/n1" --message-log "$work/n1.log" \
+    --set phold.trace=true "${K[@]}" --set run.end_time="$at"
+  cmp -s "$d/phold-trace.csv" "$work/n1/phold-trace.csv" || fail "SIGTERM without checkpoints: trace"
+  cmp -s "$d.log" "$work/n1.log" || fail "SIGTERM without checkpoints: message log"
+  echo "SIGTERM without checkpoints: stopped at $at, trace and log those of a run to it"
+else
+  fail "SIGTERM without checkpoints: no interrupted stats.json (exit $rc): $(cat "$d.txt")"
+fi
+
 # Ctrl-C to mpirun: it passes SIGTERM to every rank a second later and SIGKILL one more second
 # on, so the run stops cleanly if it can within that second, and is resumable either way.
 if [ "$quick" != 1 ]; then

@@ -62,11 +62,11 @@ class CommitThread {
       const bool remote_done =
           std::find(remote_final_.begin(), remote_final_.end(), false) == remote_final_.end();
       collect_pass(all_done ? kInf : -kInf);
-      // Interrupted across processes, a run in segments cuts once every process knows of it
-      // (RankRounds::interrupt_agreed), at the latest time any worker of any process ran at.
-      // Each process takes part, even one whose workers finished meanwhile: the others wait for
-      // it in the cut's collective.
-      const bool cut_owed = ic_ != nullptr && sh_.setup.out != nullptr && !sh_.failed() &&
+      // Interrupted across processes, the run (or its segment) ends at a cut, once every process
+      // knows of it (RankRounds::interrupt_agreed): the latest time any worker of any process
+      // ran at. Each process takes part, even one whose workers finished meanwhile: the others
+      // wait for it in the cut's collective.
+      const bool cut_owed = ic_ != nullptr && !sh_.failed() &&
                             sh_.rank_rounds.interrupt_agreed() &&
                             !sh_.cut_published.load(std::memory_order_relaxed);
       if (cut_owed) arrange_cut();
@@ -205,8 +205,8 @@ class CommitThread {
     if (sink_.failed() && !sh_.failed()) sh_.fail("an output failed");
     if (!sh_.failed() && stop_requested(sh_.setup.options)) sh_.fail(kStoppedMessage);
     // Interrupted: everything below the bound is delivered; stop the workers, deliver no more.
-    // (A run across processes ignores it: its processes would have to agree on the bound.)
-    // A run in segments ends its segment early at a clean cut instead (Shared::cut_requested).
+    // A run in segments ends its segment early at a clean cut instead (Shared::cut_requested),
+    // as does a run across processes (loop(): its processes agree on the cut).
     if (!sh_.failed() && ic_ == nullptr && interrupt_requested(sh_.setup.options)) {
       if (sh_.setup.out != nullptr) {
         arrange_cut();

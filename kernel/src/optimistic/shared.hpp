@@ -78,9 +78,7 @@ struct Shared {
   GvtRounds rounds;
   // Across processes (setup.ranks > 1): the other processes, and the rounds' reduction over them.
   Interconnect* ic = setup.ic;
-  // An interrupt counts only in a run in segments, which ends its segment at an agreed cut.
-  RankRounds rank_rounds{setup.options.end_time,
-                         setup.out != nullptr ? setup.options.interrupt : nullptr};
+  RankRounds rank_rounds{setup.options.end_time, setup.options.interrupt};
   LoadBalancer balancer;
   MemoryThrottle throttle;
 
