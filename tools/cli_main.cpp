@@ -85,9 +85,9 @@ using uwcli::UsageError;
 uavwarp::Interconnect* g_ranks = nullptr;
 bool g_failed_everywhere = false;
 
-// SIGINT and SIGTERM during a run of one process, or of several with checkpoints: the first asks
-// the run to stop cleanly (RunOptions::interrupt), a second exits at once. Lock-free atomics: safe
-// in a signal handler.
+// SIGINT and SIGTERM during a run (in one process or across several): the first asks the run to
+// stop cleanly (RunOptions::interrupt), a second exits at once. Lock-free atomics: safe in a
+// signal handler.
 std::atomic<bool> g_interrupt{false};
 std::atomic<int> g_interrupt_signal{0};
 
@@ -383,10 +383,8 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
 
   // SIGINT or SIGTERM stops a run cleanly; across processes, to any of them: the processes agree
   // on a cut through the GVT rounds (and write a checkpoint there, with checkpoints on).
-  {
-    catch_interrupts();
-    c.options.interrupt = &g_interrupt;
-  }
+  catch_interrupts();
+  c.options.interrupt = &g_interrupt;
 
   // Auxiliary runs (the UAV model's target-free twin) before any output exists, so that their
   // failure leaves nothing behind; or, with a core free, beside the run (a failure then ends the
