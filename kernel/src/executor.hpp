@@ -90,6 +90,8 @@ Event* make_event(const PendingEvent& p, Allocate&& allocate) {
   return e;
 }
 PendingEvent to_pending(const Event& e);
+// An actor's part of a checkpoint: its send and random-stream counters and its saved state.
+void save_actor(const ActorBase& a, Checkpoint::ActorState& s);
 // A checkpoint's body as bytes and back (checkpoint.cpp): how rank 0 hands the checkpoint a run
 // resumes from to the other processes.
 std::vector<std::byte> encode_checkpoint(const Checkpoint& cp);

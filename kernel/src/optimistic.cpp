@@ -8,7 +8,6 @@
 #include <cstring>
 
 #include "optimistic/cluster.hpp"
-#include "uavwarp/state.hpp"
 
 namespace uavwarp::detail {
 
@@ -123,17 +122,14 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
       out.put(p.digest);
       out.put_bytes(p.payload);
     }
-    std::vector<std::byte> state;
+    Checkpoint::ActorState st;
     for (ActorId a = 0; a < setup.actors.size(); ++a) {
-      const ActorBase* actor = setup.actors[a];
-      if (actor == nullptr) continue;
-      state.clear();
-      StateWriter w(state);
-      actor->save_state(w);
+      if (setup.actors[a] == nullptr) continue;  // another process's
+      save_actor(*setup.actors[a], st);
       out.put(a);
-      out.put(actor->send_seq_);
-      out.put(actor->rng_.counter());
-      out.put_bytes(state);
+      out.put(st.send_seq);
+      out.put(st.rng_counter);
+      out.put_bytes(st.state);
     }
   }
   const std::vector<std::vector<std::byte>> all = ic.gather(out.bytes());

@@ -117,18 +117,18 @@ void save_actors(const Setup& setup, Checkpoint& cp,
     return;
   }
   cp.actors.resize(setup.actors.size());
-  for (std::size_t i = 0; i < setup.actors.size(); ++i) {
-    const ActorBase& a = *setup.actors[i];
-    auto& s = cp.actors[i];
-    s.send_seq = a.send_seq_;
-    s.rng_counter = a.rng_.counter();
-    s.state.clear();
-    StateWriter w(s.state);
-    a.save_state(w);
-  }
+  for (std::size_t i = 0; i < setup.actors.size(); ++i) save_actor(*setup.actors[i], cp.actors[i]);
 }
 
 }  // namespace
+
+void save_actor(const ActorBase& a, Checkpoint::ActorState& s) {
+  s.send_seq = a.send_seq_;
+  s.rng_counter = a.rng_.counter();
+  s.state.clear();
+  StateWriter w(s.state);
+  a.save_state(w);
+}
 
 RunStats run_segmented(Setup& setup) {
   const RunOptions o = setup.options;

@@ -49,8 +49,8 @@ class Cluster {
     for (auto& w : workers) w->flush_sends();
   }
 
-  // A run in segments across processes, after the workers have stopped: what they sent each
-  // other is still on its way (events at or after the segment's end, and their anti-messages).
+  // A run (or a segment of one) across processes, after the workers have stopped: what they sent
+  // each other may still be on its way (events at or after the end, and their anti-messages).
   // Every process sends what its workers hold, then takes in what arrives until the sums over all
   // processes of records sent and received agree; each pass of that test is one reduction, and
   // every process sees the same sums, so all make the same passes.

@@ -66,8 +66,7 @@ class CommitThread {
       // knows of it (RankRounds::interrupt_agreed): the latest time any worker of any process
       // ran at. Each process takes part, even one whose workers finished meanwhile: the others
       // wait for it in the cut's collective.
-      const bool cut_owed = ic_ != nullptr && !sh_.failed() &&
-                            sh_.rank_rounds.interrupt_agreed() &&
+      const bool cut_owed = ic_ != nullptr && !sh_.failed() && sh_.rank_rounds.interrupt_agreed() &&
                             !sh_.cut_published.load(std::memory_order_relaxed);
       if (cut_owed) arrange_cut();
       if (all_done && !cut_owed && (remote_done || sh_.failed())) break;
