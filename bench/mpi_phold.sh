@@ -4,7 +4,8 @@
 # sequential, optimistic 1 rank x 1 and x 2 threads, and R ranks x T threads under mpirun,
 # repetitions interleaved (this machine's speed drifts). Kernel wall time from stats.json.
 #   bench/mpi_phold.sh [UAVWARP] [REPS] [CONFIG] [RxT ...] [-- run options, e.g. --set K=V]
-#   (default RxT: 2x1; any config, e.g. configs/large.toml -- --set run.end_time=2000)
+#   (default RxT: 2x1; RxTp: the same with a progress thread per process,
+#   kernel.mpi_progress = "thread"; any config, e.g. configs/large.toml -- --set run.end_time=2000)
 # Prints one row per configuration: median wall seconds, committed events/s, efficiency,
 # x sequential (median of per-repetition ratios), bytes sent between processes per committed event.
 set -euo pipefail
@@ -35,8 +36,10 @@ for rep in $(seq "$reps"); do
   run_one 1x1 "$rep" "$bin" run "$config" --mode optimistic --threads 1
   run_one 1x2 "$rep" "$bin" run "$config" --mode optimistic --threads 2
   for l in "${layouts[@]}"; do
-    r=${l%x*} t=${l#*x}
-    run_one "$l" "$rep" "${mpi[@]}" -np "$r" "$bin" run "$config" --mode optimistic --threads "$t"
+    r=${l%x*} t=${l#*x} progress=worker
+    if [ "${t%p}" != "$t" ]; then t=${t%p} progress=thread; fi
+    run_one "$l" "$rep" "${mpi[@]}" -np "$r" "$bin" run "$config" --mode optimistic --threads "$t" \
+      --set "kernel.mpi_progress=\"$progress\""
   done
 done
 

@@ -13,6 +13,7 @@ add_library(uavwarp_kernel
   src/segmented.cpp
   src/checkpoint.cpp
   src/comm/launch.cpp
+  src/comm/progress_thread.cpp
 )
 add_library(uavwarp::kernel ALIAS uavwarp_kernel)
 set_target_properties(uavwarp_kernel PROPERTIES EXPORT_NAME kernel OUTPUT_NAME uavwarp_kernel)

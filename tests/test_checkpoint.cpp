@@ -482,7 +482,9 @@ TEST(CheckpointCli, SigkillAtRandomMomentsThenResumeGivesTheWholeRun) {
     const auto want = reference(seed, dir.path());
     for (std::size_t m = 0; m < modes.size(); ++m) {
       for (const unsigned threads : {1u, 2u}) {
-        if (sanitized && threads != (m % 2 == 0 ? 2u : 1u)) continue;
+        // Sanitized: the two runs with threads to share (optimistic T=2, lock-step T=1 resumed
+        // by optimistic T=2); the release build runs all six.
+        if (sanitized && (m == 0 || threads != (m == 2 ? 2u : 1u))) continue;
         const std::string what =
             modes[m] + " T=" + std::to_string(threads) + " seed " + std::to_string(seed);
         const fs::path out = dir.path() / ("kill-" + modes[m] + std::to_string(threads));

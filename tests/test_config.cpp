@@ -350,6 +350,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
       "[kernel]\nmode = \"optimistic\"\nthreads = 4\nlps = 16\npartition = \"round-robin\"\n"
       "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
       "gvt_interval = 100\nbalance = false\nsafe_horizon = false\nwatchdog_seconds = 5\n"
+      "mpi_progress = \"thread\"\n"
       "[kernel.tuning]\nburst = 3\nbatch = 7\nflush_every = 99\nhint_every = 64\n"
       "ring_slots = 16\nspin = 10\nbarrier_spin = 20\nlead_decrease = 0.75\n"
       "lead_increase = 0.5\nlead_min = 0.5\nlead_max = 8\nbalance_rounds = 32\n"
@@ -376,6 +377,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_EQ(o.threads, 4u);
   EXPECT_EQ(o.lps, 16u);
   EXPECT_EQ(o.partition, uavwarp::Partitioning::round_robin);
+  EXPECT_EQ(o.mpi_progress, uavwarp::MpiProgress::thread);
   EXPECT_EQ(o.checkpoint_interval, 0u);
   EXPECT_EQ(o.window, 2.5);
   EXPECT_FALSE(o.adaptive_window);
@@ -444,6 +446,9 @@ TEST(ConfigTest, RunOptionsRejectsBadValues) {
   EXPECT_EQ(msg("[kernel]\nlps = 16777217\n"),
             "test.toml:2: key 'kernel.lps': expected an integer in [0, 16777216], got 16777217");
   EXPECT_NE(msg("[kernel]\npartition = \"random\"\n").find("\"round-robin\""), std::string::npos);
+  EXPECT_EQ(msg("[kernel]\nmpi_progress = \"threads\"\n"),
+            "test.toml:2: key 'kernel.mpi_progress': expected one of \"worker\", \"thread\", got "
+            "\"threads\"");
   EXPECT_NE(msg("[kernel]\ncheckpoint_interval = -1\n").find("[0, 1048576]"), std::string::npos);
   EXPECT_NE(msg("[kernel]\nwindow = -0.5\n").find("'kernel.window'"), std::string::npos);
   // The window is a number or "auto", nothing else.

@@ -50,9 +50,9 @@ TEST(UavSafeHorizon, HoldsWhileLpsMoveBetweenWorkers) {
     for (const auto& o : overrides) c.set(o);
     return c;
   };
-  // Sanitizer builds (which set UAVWARP_TEST_SEEDS lower) run two seeds: this is the slowest test
-  // under TSan.
-  const std::uint64_t seeds = std::getenv("UAVWARP_TEST_SEEDS") ? 2 : 3;
+  // Sanitizer builds (which set UAVWARP_TEST_SEEDS lower) run one seed: this is among the slowest
+  // tests under TSan, and the release build has swept three.
+  const std::uint64_t seeds = std::getenv("UAVWARP_TEST_SEEDS") ? 1 : 3;
   std::uint64_t safe = 0, migrations = 0;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     const std::string s = "run.seed=" + std::to_string(seed);
@@ -102,11 +102,15 @@ TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
   ASSERT_GT(ref.metrics.mnt, 0.0);
   char mnt[64];
   std::snprintf(mnt, sizeof mnt, "metrics.mnt=%.17g", ref.metrics.mnt);
+  // Sanitizer builds (UAVWARP_TEST_SEEDS set, ten times slower) leave out the parallel modes run
+  // with one worker: they share no memory between threads, and the release build runs them.
+  const bool sanitized = std::getenv("UAVWARP_TEST_SEEDS") != nullptr;
   std::uint64_t rollbacks = 0;
   for (const char* cells : {"[1,1]", "[3,3]"}) {
     std::uint64_t split_fp = 0;
     for (const Exec& e : v.all_execs ? kExecs : kVariantExecs) {
       if (std::string(cells) != "[1,1]" && !e.split_too) continue;
+      if (sanitized && e.threads == 1 && std::string(e.mode) != "sequential") continue;
       const std::string what = strategy + " cells " + cells + " " + e.mode +
                                " T=" + std::to_string(e.threads) + " K=" + std::to_string(e.lps);
       const RunOutput r = run_config(config(

@@ -76,6 +76,8 @@ RunOptions read_run_options(Config& c) {
   o.gvt_interval =
       static_cast<unsigned>(c.get_int("kernel.gvt_interval", o.gvt_interval, 1, 1 << 30));
   o.watchdog_seconds = c.get_double("kernel.watchdog_seconds", o.watchdog_seconds, 0.0, 1e9);
+  o.mpi_progress = read_enum(c, "kernel.mpi_progress", o.mpi_progress,
+                             {MpiProgress::worker, MpiProgress::thread});
   o.balance = c.get_bool("kernel.balance", o.balance);
   o.safe_horizon = c.get_bool("kernel.safe_horizon", o.safe_horizon);
   read_tuning(c, o.tuning);

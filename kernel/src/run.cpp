@@ -6,11 +6,14 @@
 #include <cerrno>
 #include <cinttypes>
 #include <cstring>
+#include <optional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include "comm/progress_thread.hpp"
 #include "executor.hpp"
+#include "spin_policy.hpp"
 #include "uavwarp/context.hpp"
 #include "uavwarp/partition.hpp"
 
@@ -26,6 +29,10 @@ std::string_view to_string(Mode m) {
       return "optimistic";
   }
   return "?";
+}
+
+std::string_view to_string(MpiProgress p) {
+  return p == MpiProgress::thread ? "thread" : "worker";
 }
 
 std::string_view to_string(Partitioning p) {
@@ -290,9 +297,18 @@ void add_rollback_cause(std::vector<RollbackCause>& causes, RollbackCause c) {
 
 RunStats run(Model& model, const RunOptions& options) {
   detail::Setup setup = detail::prepare(model, options);
-  if (options.checkpoint_every > 0 || options.resume != nullptr)
-    return detail::run_segmented(setup);
-  return detail::run_mode(setup);
+  // For the whole run, segments included: what it holds between them is still in transit.
+  std::optional<detail::ProgressThread> progress;
+  if (setup.ic != nullptr && options.mpi_progress == MpiProgress::thread) {
+    const unsigned threads = setup.ranks * (setup.threads + 1);
+    progress.emplace(*setup.ic, detail::spin_limit(threads, options.tuning.spin));
+    setup.ic = &*progress;
+  }
+  RunStats s = options.checkpoint_every > 0 || options.resume != nullptr
+                   ? detail::run_segmented(setup)
+                   : detail::run_mode(setup);
+  if (setup.ranks > 1) s.mpi_progress = options.mpi_progress;
+  return s;
 }
 
 std::string stats_json(const RunStats& s) {
@@ -330,6 +346,7 @@ std::string stats_json(const RunStats& s) {
   j["fingerprint"] = to_hex(s.fingerprint);
   j["idle_seconds"] = s.idle_seconds;
   j["ranks"] = s.ranks;
+  if (s.ranks > 1) j["mpi_progress"] = to_string(s.mpi_progress);
   if (!s.per_rank.empty()) {
     auto& ranks = j["per_rank"] = nlohmann::ordered_json::array();
     for (std::size_t i = 0; i < s.per_rank.size(); ++i) {

@@ -19,7 +19,7 @@ set(PHOLD_SHORT --set run.end_time=40 --set phold.actors=1024)
 set(MPI_ENV "ASAN_OPTIONS=detect_leaks=0")
 
 # Under ASan (about ten times slower) a subset: one of each kind.
-set(ASAN_SUBSET phold.R2T2K16 phold.R3T1K12 phold.lookahead0 small.team)
+set(ASAN_SUBSET phold.R2T2K16 phold.R3T1K12 phold.lookahead0 small.team phold.progress_thread)
 function(mpi_test name ranks threads)
   if(UAVWARP_SANITIZE STREQUAL "address" AND NOT name IN_LIST ASAN_SUBSET)
     return()
@@ -43,6 +43,12 @@ mpi_test(phold.lookahead0 2 2 ${PHOLD} 2 2 16 ${PHOLD_SHORT} --set phold.lookahe
 mpi_test(phold.remote1 3 1 ${PHOLD} 3 1 12 ${PHOLD_SHORT} --set phold.remote=1.0)
 mpi_test(phold.trace 2 1 ${PHOLD} 2 1 8 ${PHOLD_SHORT} --set phold.trace=true)
 mpi_test(phold.cereal_state 2 2 ${PHOLD} 2 2 16 ${PHOLD_SHORT} --set phold.state_bytes=64)
+# A progress thread per process moves the events (kernel.mpi_progress), in one run and in one
+# checkpointed in segments (what it holds between them is still in transit).
+mpi_test(phold.progress_thread 2 2 ${PHOLD} 2 2 16 ${PHOLD_SHORT}
+         --set "kernel.mpi_progress=\"thread\"")
+mpi_test(phold.progress_thread.segments 3 1 ${PHOLD} 3 1 12 ${PHOLD_SHORT}
+         --set "kernel.mpi_progress=\"thread\"" --checkpoint-every 7 --seed 5)
 
 # The UAV model, each strategy: unbounded optimism (rollbacks across processes) and the
 # model's own window (every event below the safe horizon).
@@ -51,6 +57,8 @@ foreach(s self-interested sharing team)
   mpi_test(small.${s}.R3 3 1 ${SMALL} 3 1 12 --set "uav.strategy=\"${s}\"" --set kernel.window=0
            --seed 3)
 endforeach()
+mpi_test(small.team.progress_thread 2 2 ${SMALL} 2 2 8 --set "uav.strategy=\"team\""
+         --set kernel.window=0 --set "kernel.mpi_progress=\"thread\"" --seed 2)
 if(NOT UAVWARP_SANITIZE STREQUAL "address")
   mpi_test(small.window 3 1 ${SMALL} 3 1 12)
   set_tests_properties(mpi.small.window PROPERTIES ENVIRONMENT

@@ -15,9 +15,9 @@ mpirun --oversubscribe --allow-run-as-root -np "$ranks" "$bin" run "$config" --m
   --threads "$threads" --lps "$lps" --quiet --out "$work/many" --message-log "$work/many.log" \
   --profile "$work/many.profile.csv" "$@"
 
-python3 - "$work" "$ranks" "$threads" <<'PY'
+python3 - "$work" "$ranks" "$threads" "$*" <<'PY'
 import csv, json, os, sys
-work, ranks, threads = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+work, ranks, threads, options = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 one = json.load(open(f"{work}/one/stats.json"))
 many = json.load(open(f"{work}/many/stats.json"))
 fail = []
@@ -30,13 +30,18 @@ if many["ranks"] != ranks:
 if open(f"{work}/one.log", "rb").read() != open(f"{work}/many.log", "rb").read():
     fail.append("the committed message logs differ")
 skip = {"stats.json", "summary.json"}  # kernel statistics: wall times, ranks, rollbacks
-files = sorted(f for f in os.listdir(f"{work}/one") if f not in skip)
+# (a checkpointed run's checkpoints/ folder: tests/mpi/checkpoints.sh compares those)
+files = sorted(f for f in os.listdir(f"{work}/one")
+               if f not in skip and os.path.isfile(f"{work}/one/{f}"))
 for f in files:
     a = open(f"{work}/one/{f}", "rb").read()
     p = f"{work}/many/{f}"
     if not os.path.exists(p) or open(p, "rb").read() != a:
         fail.append(f"output file {f} differs")
 if ranks > 1:
+    progress = "thread" if 'kernel.mpi_progress="thread"' in options else "worker"
+    if many.get("mpi_progress") != progress:
+        fail.append(f"stats.json says mpi_progress {many.get('mpi_progress')}, expected {progress}")
     per = many.get("per_rank", [])
     if len(per) != ranks:
         fail.append(f"per_rank has {len(per)} entries")

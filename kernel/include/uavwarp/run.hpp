@@ -19,9 +19,14 @@ struct Checkpoint;
 
 enum class Mode { sequential, lockstep, optimistic };
 enum class Partitioning { block, round_robin, model };
+// Across processes: who moves events between the processes. `worker`: each worker thread polls
+// the interconnect itself, between events; `thread`: one progress thread per process does, and
+// the workers hand their events to it and take theirs from it.
+enum class MpiProgress { worker, thread };
 
 std::string_view to_string(Mode m);
 std::string_view to_string(Partitioning p);
+std::string_view to_string(MpiProgress p);
 
 // A committed event as the message log sees it: its key (time, sender, the sender's sequence
 // number), receiver, type and the digest of its payload.
@@ -89,6 +94,8 @@ struct RunOptions {
   // LPs with `threads` workers; rank 0 delivers all committed output and returns the run's
   // fingerprint and statistics. Optimistic mode only. Null: this process runs everything.
   Interconnect* interconnect = nullptr;
+  // Across processes: see MpiProgress (config kernel.mpi_progress). Speed only, never results.
+  MpiProgress mpi_progress = MpiProgress::worker;
   // Across processes: a process that sees no GVT round complete and no output arrive for this
   // long stops the run (another process stopped answering: stopped, swapping, a lost host);
   // 0 = never. A run of one process has no use for it (its rounds cannot stall that way).
@@ -171,7 +178,8 @@ struct RunStats {
   std::uint64_t safe_horizon_violations = 0;
   std::vector<double> idle_seconds;  // optimistic mode: per worker, time spent waiting
   unsigned ranks = 1;                // processes (RunOptions::interconnect)
-  std::vector<RankStats> per_rank;   // by rank, when ranks > 1 (threads and idle_seconds: rank 0's)
+  MpiProgress mpi_progress = MpiProgress::worker;  // when ranks > 1
+  std::vector<RankStats> per_rank;  // by rank, when ranks > 1 (threads and idle_seconds: rank 0's)
   std::vector<LpStats> per_lp;
   std::vector<RollbackCause> rollback_causes;  // optimistic mode: non-zero types, by type id
 };

@@ -1,5 +1,6 @@
-// A bounded single-producer single-consumer ring of event pointers: one per ordered pair of
-// workers, so every inbox is a set of these and no index is written by two threads.
+// A bounded single-producer single-consumer ring of pointers. SpscRing (of event pointers) is one
+// per ordered pair of workers, so every inbox is a set of these and no index is written by two
+// threads; the progress thread (progress_thread.hpp) passes byte parcels through them too.
 //
 // Why not a linked queue through the events: the consumer of a linked queue learns where the next
 // event is only by reading the current one, a line that the other core wrote, so the transfers
@@ -18,16 +19,17 @@
 
 namespace uavwarp::detail {
 
-class SpscRing {
+template <class T>
+class BasicSpscRing {
  public:
   // capacity: a power of two.
-  explicit SpscRing(std::size_t capacity = 4096)
-      : mask_(capacity - 1), slots_(std::make_unique<Event*[]>(capacity)) {}
-  SpscRing(const SpscRing&) = delete;
-  SpscRing& operator=(const SpscRing&) = delete;
+  explicit BasicSpscRing(std::size_t capacity = 4096)
+      : mask_(capacity - 1), slots_(std::make_unique<T[]>(capacity)) {}
+  BasicSpscRing(const BasicSpscRing&) = delete;
+  BasicSpscRing& operator=(const BasicSpscRing&) = delete;
 
   // Producer: stages e; false when the ring is full (keep it and try again later).
-  bool push(Event* e) noexcept {
+  bool push(T e) noexcept {
     if (ptail_ - phead_ > mask_) {
       phead_ = head_.load(std::memory_order_acquire);
       if (ptail_ - phead_ > mask_) return false;
@@ -40,7 +42,7 @@ class SpscRing {
   void publish() noexcept { tail_.store(ptail_, std::memory_order_release); }
 
   // Consumer: takes up to max events, oldest first; returns how many.
-  std::size_t pop(Event** out, std::size_t max) noexcept {
+  std::size_t pop(T* out, std::size_t max) noexcept {
     if (chead_ == ctail_) {
       ctail_ = tail_.load(std::memory_order_acquire);
       if (chead_ == ctail_) return 0;
@@ -54,7 +56,7 @@ class SpscRing {
 
  private:
   const std::size_t mask_;
-  const std::unique_ptr<Event*[]> slots_;
+  const std::unique_ptr<T[]> slots_;
   alignas(64) std::atomic<std::size_t> tail_{0};  // written by the producer
   alignas(64) std::atomic<std::size_t> head_{0};  // written by the consumer
   alignas(64) std::size_t ptail_ = 0;             // producer's own: staged end
@@ -62,5 +64,7 @@ class SpscRing {
   alignas(64) std::size_t chead_ = 0;             // consumer's own
   std::size_t ctail_ = 0;                         // consumer's copy of tail_
 };
+
+using SpscRing = BasicSpscRing<Event*>;
 
 }  // namespace uavwarp::detail

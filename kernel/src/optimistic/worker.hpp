@@ -85,8 +85,11 @@ class Worker final : public Engine {
     // hypervisor) took 16% of the samples and raised the idle time by a third. With more workers
     // than cores, spinning would hold a core another worker needs: yield early as before.
     // At least one, so that spin = 0 still yields a few times before the first sleep.
-    // Across processes, every rank's workers may share this machine (mpirun -np R on one host).
-    spin_limit_ = std::max(1u, spin_limit(sh.setup.threads * sh.setup.ranks, o.tuning.spin));
+    // Across processes, every rank's workers may share this machine (mpirun -np R on one host),
+    // and so may each rank's progress thread.
+    const unsigned per_rank =
+        sh.setup.threads + (sh.setup.ranks > 1 && o.mpi_progress == MpiProgress::thread);
+    spin_limit_ = std::max(1u, spin_limit(per_rank * sh.setup.ranks, o.tuning.spin));
     if (sh.setup.ranks > 1) {
       multi_ = true;
       to_process_.resize(std::size_t{sh.setup.ranks} * sh.setup.threads);
