@@ -104,9 +104,16 @@ TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
   std::snprintf(mnt, sizeof mnt, "metrics.mnt=%.17g", ref.metrics.mnt);
   // Sanitizer builds (UAVWARP_TEST_SEEDS set, ten times slower) leave out the parallel modes run
   // with one worker: they share no memory between threads, and the release build runs them.
+  // ThreadSanitizer's also leaves out the 3x3 split of the cells: it changes the model's actors,
+  // not how the kernel's threads share memory (ASan and the release build run it).
   const bool sanitized = std::getenv("UAVWARP_TEST_SEEDS") != nullptr;
+#if defined(__SANITIZE_THREAD__)
+  const std::vector<const char*> splits = {"[1,1]"};
+#else
+  const std::vector<const char*> splits = {"[1,1]", "[3,3]"};
+#endif
   std::uint64_t rollbacks = 0;
-  for (const char* cells : {"[1,1]", "[3,3]"}) {
+  for (const char* cells : splits) {
     std::uint64_t split_fp = 0;
     for (const Exec& e : v.all_execs ? kExecs : kVariantExecs) {
       if (std::string(cells) != "[1,1]" && !e.split_too) continue;
