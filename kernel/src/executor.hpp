@@ -64,6 +64,13 @@ struct Setup {
   }
   unsigned rank_of_lp(LpId l) const { return global_worker_of_lp(l) / threads; }
   bool local(ActorId a) const { return rank_of_lp(lp_of[a]) == rank; }
+  // Threads that may share this machine and spin while they wait: every rank's workers
+  // (mpirun -np R on one host) and, with kernel.mpi_progress = "thread", each rank's progress
+  // thread. The spin policy (spin_policy.hpp) compares it with the cores.
+  unsigned spinning_threads() const {
+    const bool progress = ranks > 1 && options.mpi_progress == MpiProgress::thread;
+    return ranks * (threads + (progress ? 1u : 0u));
+  }
   // The whole run's end (options.end_time is the segment's in a run in segments).
   Time run_end = 0;
   // A run in segments: the executor starts from `start` (its pending events and fingerprint

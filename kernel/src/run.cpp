@@ -300,8 +300,7 @@ RunStats run(Model& model, const RunOptions& options) {
   // For the whole run, segments included: what it holds between them is still in transit.
   std::optional<detail::ProgressThread> progress;
   if (setup.ic != nullptr && options.mpi_progress == MpiProgress::thread) {
-    const unsigned threads = setup.ranks * (setup.threads + 1);
-    progress.emplace(*setup.ic, detail::spin_limit(threads, options.tuning.spin));
+    progress.emplace(*setup.ic, detail::spin_limit(setup.spinning_threads(), options.tuning.spin));
     setup.ic = &*progress;
   }
   RunStats s = options.checkpoint_every > 0 || options.resume != nullptr

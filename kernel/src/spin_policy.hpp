@@ -3,7 +3,10 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <thread>
+
+#include "cpu_relax.hpp"
 
 namespace uavwarp::detail {
 
@@ -16,6 +19,17 @@ inline constexpr unsigned kOversubscribedSpins = 64;
 inline unsigned spin_limit(unsigned threads, unsigned spin) {
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   return threads <= cores ? spin : kOversubscribedSpins;
+}
+
+// One step of a waiter's back-off, its `spins`-th wait in a row (from 1): a pause instruction
+// while below `limit`, then a yield of the core up to 4 x limit, then a nap.
+inline void back_off(unsigned spins, unsigned limit, std::chrono::microseconds nap) {
+  if (spins < limit)
+    cpu_relax();
+  else if (spins < limit * 4)
+    std::this_thread::yield();
+  else
+    std::this_thread::sleep_for(nap);
 }
 
 }  // namespace uavwarp::detail

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "cpu_relax.hpp"
+#include "spin_policy.hpp"
 
 namespace uavwarp::detail {
 
@@ -133,8 +134,6 @@ bool ProgressThread::pass_on(unsigned w, Channel& c) {
 }
 
 void ProgressThread::loop() {
-  // Like a waiting worker: spin, then yield, then sleep.
-  const unsigned spin = spin_;
   unsigned idle = 0;
   while (!stop_.load(std::memory_order_acquire)) {
     bool moved = false;
@@ -145,13 +144,7 @@ void ProgressThread::loop() {
       idle = 0;
       continue;
     }
-    ++idle;
-    if (idle < spin)
-      cpu_relax();
-    else if (idle < spin * 4)
-      std::this_thread::yield();
-    else
-      std::this_thread::sleep_for(std::chrono::microseconds(20));
+    back_off(++idle, spin_, std::chrono::microseconds(20));  // as a waiting worker does
   }
 }
 

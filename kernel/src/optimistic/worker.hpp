@@ -85,11 +85,7 @@ class Worker final : public Engine {
     // hypervisor) took 16% of the samples and raised the idle time by a third. With more workers
     // than cores, spinning would hold a core another worker needs: yield early as before.
     // At least one, so that spin = 0 still yields a few times before the first sleep.
-    // Across processes, every rank's workers may share this machine (mpirun -np R on one host),
-    // and so may each rank's progress thread.
-    const unsigned per_rank =
-        sh.setup.threads + (sh.setup.ranks > 1 && o.mpi_progress == MpiProgress::thread);
-    spin_limit_ = std::max(1u, spin_limit(per_rank * sh.setup.ranks, o.tuning.spin));
+    spin_limit_ = std::max(1u, spin_limit(sh.setup.spinning_threads(), o.tuning.spin));
     if (sh.setup.ranks > 1) {
       multi_ = true;
       to_process_.resize(std::size_t{sh.setup.ranks} * sh.setup.threads);
@@ -373,16 +369,7 @@ class Worker final : public Engine {
     const bool sleeping = spins + 1 >= spin_limit_ * 4 && (spins & 255) == 255;
     if ((needs_gvt && round_could_advance()) || sleeping) maybe_start_round();
     if (my_round() > sh_.rounds.done()) try_complete(my_round());
-    ++spins;
-    if (spins < spin_limit_) {
-      cpu_relax();
-      return;
-    }
-    if (spins < spin_limit_ * 4) {
-      std::this_thread::yield();
-      return;
-    }
-    std::this_thread::sleep_for(std::chrono::microseconds(50));
+    back_off(++spins, spin_limit_, std::chrono::microseconds(50));
   }
 
   // Shared::cut_requested: publishes how far this worker has run, waits until the commit thread
