@@ -116,12 +116,16 @@ export class Replay {
     if (this.k >= this.traj.frames - 1) this.k = 0;
     this.playing = true;
     this.playT = this.time;
+    // A pause and a play while a tick awaits a chunk must not leave that tick's loop running too.
+    const loop = (this.loop = {});
     let last = performance.now();
     let busy = false;
     const tick = async (now) => {
-      if (!this.playing) return;
-      this.playT = Math.min(this.traj.endTime, this.playT + ((now - last) / 1000) * this.speed);
-      last = now;
+      if (!this.playing || this.loop !== loop) return;
+      // A frame's timestamp is when the frame began, often before the click that called play():
+      // counted as is, the first tick would move the replay back from where it was started.
+      this.playT = Math.min(this.traj.endTime, this.playT + (Math.max(0, now - last) / 1000) * this.speed);
+      last = Math.max(last, now);
       if (!busy && this.traj.frameOf(this.playT) !== this.k) {
         busy = true;
         try {
@@ -130,7 +134,7 @@ export class Replay {
           busy = false;
         }
       }
-      if (!this.playing) return; // paused meanwhile, by the user or by a failed read
+      if (!this.playing || this.loop !== loop) return; // paused meanwhile, by the user or by a failed read
       if (this.playT >= this.traj.endTime) return this.pause();
       requestAnimationFrame(tick);
     };
