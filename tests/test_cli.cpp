@@ -6,6 +6,7 @@
 #include "uavwarp/version.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -123,6 +124,30 @@ TEST_F(CliTest, BadThreads) {
   expect_rejected({"run", p("tiny.toml"), "--threads", "abc"},
                   {"--threads abc: key 'kernel.threads': expected an integer"});
   expect_rejected({"run", p("tiny.toml"), "--threads=-1"}, {"--threads -1: key 'kernel.threads'"});
+}
+
+TEST_F(CliTest, RealtimePacesTheRunAndReportsTheLag) {
+  // 2 units of virtual time at 20 per wall second: at least 0.1 s.
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string json = tiny_stats(
+      {"--set", "run.end_time=2", "--realtime", "20", "--mode", "optimistic", "--threads", "2"});
+  EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.095);
+  EXPECT_EQ(json_value(json, "realtime"), "20.0");
+  EXPECT_NE(json_value(json, "lag_max"), "");
+  EXPECT_NE(json_value(json, "lag_mean"), "");
+  // Alone, the flag means real time; the summary says so.
+  const Result r = run({"run", p("tiny.toml"), "--set", "run.end_time=0.2", "--realtime"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("paced at 1 x real time"), std::string::npos) << r.out;
+  // Unpaced, the fields say 0.
+  EXPECT_EQ(json_value(tiny_stats(), "realtime"), "0.0");
+}
+
+TEST_F(CliTest, BadRealtime) {
+  expect_rejected({"run", p("tiny.toml"), "--realtime", "fast"},
+                  {"--realtime fast: key 'run.realtime': expected a number, got a string"});
+  expect_rejected({"run", p("tiny.toml"), "--realtime=-1"},
+                  {"--realtime -1: key 'run.realtime': expected a number in [0, 1e+12], got -1"});
 }
 
 TEST_F(CliTest, BadMode) {

@@ -346,7 +346,7 @@ TEST(ConfigTest, RunOptionsDefaults) {
 
 TEST(ConfigTest, RunOptionsReadsEveryKey) {
   Config c = parse(
-      "[run]\nend_time = 20\nseed = 7\n"
+      "[run]\nend_time = 20\nseed = 7\nrealtime = 12.5\n"
       "[kernel]\nmode = \"optimistic\"\nthreads = 4\nlps = 16\npartition = \"round-robin\"\n"
       "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
       "gvt_interval = 100\nbalance = false\nsafe_horizon = false\nwatchdog_seconds = 5\n"
@@ -373,6 +373,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_EQ(t.balance_threshold, 0.2);
   EXPECT_EQ(o.end_time, 20.0);
   EXPECT_EQ(o.seed, 7u);
+  EXPECT_EQ(o.realtime, 12.5);
   EXPECT_EQ(o.mode, uavwarp::Mode::optimistic);
   EXPECT_EQ(o.threads, 4u);
   EXPECT_EQ(o.lps, 16u);
@@ -436,6 +437,10 @@ TEST(ConfigTest, RunOptionsRejectsBadValues) {
   };
   EXPECT_EQ(msg("[run]\nend_time = 0\n"),
             "test.toml:2: key 'run.end_time': expected a number in (0, 1e+300], got 0");
+  EXPECT_EQ(msg("[run]\nrealtime = -2\n"),
+            "test.toml:2: key 'run.realtime': expected a number in [0, 1e+12], got -2");
+  EXPECT_EQ(msg("[run]\nrealtime = \"fast\"\n"),
+            "test.toml:2: key 'run.realtime': expected a number, got a string \"fast\"");
   EXPECT_EQ(msg("[run]\nseed = -1\n"),
             "test.toml:2: key 'run.seed': expected an integer >= 0, got -1");
   EXPECT_EQ(msg("[kernel]\nmode = \"fast\"\n"),

@@ -49,3 +49,30 @@ TEST(UavScenario, ATowerOnTheRouteIsFlownAround) {
 }
 
 }  // namespace
+
+namespace {
+
+// A paced run (run.realtime) commits what an unpaced one does (fingerprint, metrics), and its
+// target-free twin (Model::prepare) is a measurement that is not paced: paced, it would take at
+// least its span / factor of wall time, 3 s here.
+TEST(UavScenario, APacedRunGivesTheUnpacedResultsAndItsTwinIsNotPaced) {
+  constexpr double kFactor = 10.0, kSpan = 30.0;
+  const std::vector<std::string> keys = {"run.end_time=30", "kernel.mode=\"optimistic\"",
+                                         "kernel.threads=2"};
+  const RunOutput unpaced = run_config(small_config(keys), false);
+  Config c = small_config(keys);
+  c.set("run.realtime=10");
+  RunOptions o = read_run_options(c);
+  ASSERT_EQ(o.realtime, kFactor);
+  auto made = models::make_model(c, o);
+  auto& model = dynamic_cast<UavModel&>(*made);
+  model.prepare(o);
+  EXPECT_LT(model.auxiliary_wall_seconds(), kSpan / kFactor);
+  const RunStats s = run(model, o);
+  EXPECT_EQ(s.fingerprint, unpaced.stats.fingerprint);
+  EXPECT_EQ(s.realtime, kFactor);
+  EXPECT_GE(s.wall_seconds, 0.9 * kSpan / kFactor);  // the last slice may end just before 30
+  EXPECT_EQ(metrics_json(model.metrics()), metrics_json(unpaced.metrics));
+}
+
+}  // namespace

@@ -203,6 +203,20 @@ std::optional<Args> parse_args(int argc, char** argv) {
       ->type_name("KEY=VALUE")
       ->trigger_on_parse()
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  // The factor is optional: "--realtime" alone is real time. (A word after it goes to CONFIG
+  // while CONFIG is missing, else it is the factor, and run.realtime's check names a bad one.)
+  app.add_option_function<std::string>(
+         "--realtime",
+         [&a](const std::string& v) {
+           a.overrides.emplace_back("run.realtime=" + (v.empty() ? std::string("1") : v),
+                                    "--realtime");
+         },
+         "pace the run at FACTOR units of virtual time per wall second (1 when left out; 0 = as "
+         "fast as possible) and report the lag (run.realtime)")
+      ->type_name("[FACTOR]")
+      ->expected(0, 1)
+      ->trigger_on_parse()
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   for (const PathFlag& f : kPathFlags)
     app.add_option(f.flag, a.*f.member, f.help)->type_name(f.value_name);
   app.add_flag("--quiet", a.quiet, "no progress line and no summary");
@@ -289,6 +303,11 @@ void print_summary(const uavwarp::RunStats& s) {
   std::printf("  mode %s, %u thread%s, %u LP%s, efficiency %.4f\n",
               std::string(uavwarp::to_string(s.mode)).c_str(), s.threads, s.threads == 1 ? "" : "s",
               s.lps, s.lps == 1 ? "" : "s", s.efficiency);
+  if (s.realtime > 0)
+    std::printf(
+        "  paced at %g x real time: committed time behind the clock by %.3g at most, "
+        "%.3g on average\n",
+        s.realtime, s.lag_max, s.lag_mean);
   std::printf("  fingerprint %s\n", uavwarp::to_hex(s.fingerprint).c_str());
 }
 

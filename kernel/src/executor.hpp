@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "pacer.hpp"
 #include "time_limits.hpp"
 #include "uavwarp/checkpoint.hpp"
 #include "uavwarp/digest.hpp"
@@ -80,6 +81,9 @@ struct Setup {
   SegmentOut* out = nullptr;
   CommitSink* sink = nullptr;
   ProfileWriter* profile = nullptr;
+  // RunOptions::realtime > 0: the clock every executor paces by, for the whole run (segments
+  // included). Null: as fast as possible.
+  Pacer* pacer = nullptr;
 };
 
 // A pending event put back into a pending set, from a pool's allocate(payload bytes).
@@ -163,7 +167,9 @@ class Fingerprint {
 class CommitSink {
  public:
   // resume_at: the message log's size at the checkpoint a run resumes from (null: a new log).
-  CommitSink(Model& model, const RunOptions& options, const std::uint64_t* resume_at = nullptr);
+  // pacer: a paced run's clock; no record is delivered before the clock reaches its time.
+  CommitSink(Model& model, const RunOptions& options, const std::uint64_t* resume_at = nullptr,
+             const Pacer* pacer = nullptr);
   CommitSink(const CommitSink&) = delete;
   CommitSink& operator=(const CommitSink&) = delete;
   void deliver(const OutputRecord& r);
@@ -185,12 +191,15 @@ class CommitSink {
   Model& model_;
   OutputStream log_;
   const std::function<void(const CommittedMessage&)>* on_message_ = nullptr;
+  const Pacer* pacer_ = nullptr;
+  Time paced_to_ = -kInf;  // the clock has reached this time
 };
 
 // A line on stderr about once a second.
 class Progress {
  public:
-  Progress(bool enabled, std::string_view mode, Time end);
+  // pacer: a paced run's clock, whose lag the line shows (read on the thread that observes it).
+  Progress(bool enabled, std::string_view mode, Time end, const Pacer* pacer = nullptr);
   // gvt: committed virtual time; processed/committed: totals so far.
   void maybe_print(Time gvt, std::uint64_t committed, std::uint64_t processed);
   void finish();
@@ -200,6 +209,7 @@ class Progress {
   bool enabled_;
   std::string mode_;
   Time end_;
+  const Pacer* pacer_;
   std::chrono::steady_clock::time_point start_, last_;
   std::uint64_t last_committed_ = 0;
   bool printed_ = false;

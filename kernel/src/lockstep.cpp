@@ -160,7 +160,8 @@ void LockstepWorker::process_window(Time window_end) {
 void LockstepWorker::run() {
   const Time end = sh_.setup.options.end_time;
   const Time la = sh_.setup.model.lookahead();
-  Progress progress(id_ == 0 && sh_.setup.options.progress, "lockstep", sh_.setup.run_end);
+  Pacer* const pacer = sh_.setup.pacer;
+  Progress progress(id_ == 0 && sh_.setup.options.progress, "lockstep", sh_.setup.run_end, pacer);
   Time window_start = -kInf;  // the first window starts at the earliest initial event
   for (;;) {
     // Phase 1: agree on the window. Everyone reads the mins published before the last barrier.
@@ -169,6 +170,12 @@ void LockstepWorker::run() {
     if (sh_.failed.load(std::memory_order_relaxed) || !(m < end)) break;
     window_start = m;
     const Time window_end = std::min(end, window_start + la);
+    // Paced: every worker waits for the clock to reach the window (the same m for all), so the
+    // barrier below is not where they wait. Worker 0 has delivered everything below it.
+    if (pacer != nullptr) {
+      if (id_ == 0) pacer->observe(window_start);
+      pacer->wait_until(window_start);
+    }
     sh_.barrier.arrive_and_wait();  // everyone has read next_time
     process_window(window_end);
     sh_.barrier.arrive_and_wait();  // every send of this window is in an outbox
@@ -237,7 +244,9 @@ RunStats run_lockstep(Setup& setup) {
                    " (use --mode optimistic or sequential)");
   const auto t0 = std::chrono::steady_clock::now();
   std::optional<CommitSink> own;
-  CommitSink& sink = setup.sink != nullptr ? *setup.sink : own.emplace(setup.model, setup.options);
+  CommitSink& sink = setup.sink != nullptr
+                         ? *setup.sink
+                         : own.emplace(setup.model, setup.options, nullptr, setup.pacer);
   LockstepShared sh(setup, sink);
   for (unsigned w = 0; w < setup.threads; ++w) {
     sh.workers.push_back(std::make_unique<LockstepWorker>(sh, w));

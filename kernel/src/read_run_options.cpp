@@ -60,6 +60,7 @@ RunOptions read_run_options(Config& c) {
   o.end_time = c.get_double("run.end_time", o.end_time, kPositive, 1e300);
   o.seed = static_cast<std::uint64_t>(
       c.get_int("run.seed", static_cast<std::int64_t>(o.seed), 0, kIntMax));
+  o.realtime = c.get_double("run.realtime", o.realtime, 0.0, 1e12);
   o.mode =
       read_enum(c, "kernel.mode", o.mode, {Mode::sequential, Mode::lockstep, Mode::optimistic});
   o.threads = static_cast<unsigned>(c.get_int("kernel.threads", o.threads, 0, 1024));

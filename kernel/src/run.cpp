@@ -154,8 +154,9 @@ Setup prepare(Model& model, const RunOptions& options) {
   return s;
 }
 
-CommitSink::CommitSink(Model& model, const RunOptions& options, const std::uint64_t* resume_at)
-    : model_(model) {
+CommitSink::CommitSink(Model& model, const RunOptions& options, const std::uint64_t* resume_at,
+                       const Pacer* pacer)
+    : model_(model), pacer_(pacer) {
   if (options.on_committed_message) on_message_ = &options.on_committed_message;
   const std::string& path = options.message_log_path;
   // Across processes only rank 0 delivers; the others ship their records to it.
@@ -170,6 +171,14 @@ CommitSink::CommitSink(Model& model, const RunOptions& options, const std::uint6
 }
 
 void CommitSink::deliver(const OutputRecord& r) {
+  // A paced run: the executors hold execution back already, but a record that comes out early
+  // (lock-step merges a window's, optimistic mode commits up to GVT) waits for its time here,
+  // the one place every committed record passes. After a stop or an interrupt, what is left
+  // goes at once (Pacer): the run is ending.
+  if (pacer_ != nullptr && r.key.time > paced_to_) [[unlikely]] {
+    pacer_->wait_until(r.key.time);
+    paced_to_ = r.key.time;
+  }
   if (r.channel != kMessageLogChannel) {
     model_.on_commit(r);
     return;
@@ -194,10 +203,11 @@ void CommitSink::interrupt_model(Time gvt) {
   throw_if_failed();
 }
 
-Progress::Progress(bool enabled, std::string_view mode, Time end)
+Progress::Progress(bool enabled, std::string_view mode, Time end, const Pacer* pacer)
     : enabled_(enabled),
       mode_(mode),
       end_(end),
+      pacer_(pacer),
       start_(std::chrono::steady_clock::now()),
       last_(start_) {}
 
@@ -215,6 +225,8 @@ void Progress::maybe_print(Time gvt, std::uint64_t committed, std::uint64_t proc
   std::fprintf(stderr,
                "\r[%s] gvt %.6g / %.6g  committed %" PRIu64 "  %.3g ev/s  efficiency %.1f%%   ",
                mode_.c_str(), gvt, end_, committed, rate, eff);
+  if (pacer_ != nullptr)
+    std::fprintf(stderr, "lag %.3g (max %.3g)   ", pacer_->lag(), pacer_->lag_max());
   std::fflush(stderr);
   last_ = now;
   last_committed_ = committed;
@@ -303,10 +315,22 @@ RunStats run(Model& model, const RunOptions& options) {
     progress.emplace(*setup.ic, detail::spin_limit(setup.spinning_threads(), options.tuning.spin));
     setup.ic = &*progress;
   }
+  std::optional<detail::Pacer> pacer;
+  if (options.realtime > 0) {
+    pacer.emplace(options.realtime, options.resume != nullptr ? options.resume->time : 0.0,
+                  options.stop, options.interrupt);
+    setup.pacer = &*pacer;
+  }
   RunStats s = options.checkpoint_every > 0 || options.resume != nullptr
                    ? detail::run_segmented(setup)
                    : detail::run_mode(setup);
   if (setup.ranks > 1) s.mpi_progress = options.mpi_progress;
+  if (pacer) {
+    pacer->observe(detail::kInf);  // the lag up to the end
+    s.realtime = options.realtime;
+    s.lag_max = pacer->lag_max();
+    s.lag_mean = pacer->lag_mean();
+  }
   return s;
 }
 
@@ -343,6 +367,9 @@ std::string stats_json(const RunStats& s) {
   j["peak_rss_mb"] = s.peak_rss_mb;
   j["twin_wall_seconds"] = s.twin_wall_seconds;
   j["fingerprint"] = to_hex(s.fingerprint);
+  j["realtime"] = s.realtime;
+  j["lag_max"] = s.lag_max;
+  j["lag_mean"] = s.lag_mean;
   j["idle_seconds"] = s.idle_seconds;
   j["ranks"] = s.ranks;
   if (s.ranks > 1) j["mpi_progress"] = to_string(s.mpi_progress);

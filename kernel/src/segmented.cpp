@@ -154,7 +154,7 @@ RunStats run_segmented(Setup& setup) {
     }
   }
   if (start != nullptr) restore_actors(setup, *start);
-  CommitSink sink(model, o, start != nullptr ? &start->message_log_bytes : nullptr);
+  CommitSink sink(model, o, start != nullptr ? &start->message_log_bytes : nullptr, setup.pacer);
   ProfileWriter profile(o.mode == Mode::optimistic && root ? o.profile_path : std::string(),
                         model.output_status(), start != nullptr ? &start->profile_bytes : nullptr);
   setup.sink = &sink;

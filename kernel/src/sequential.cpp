@@ -47,12 +47,25 @@ class SequentialEngine final : public Engine {
     }
     std::vector<LpStats> per_lp(setup_.lps);
     const Time end = setup_.options.end_time;
-    Progress progress(setup_.options.progress, "sequential", setup_.run_end);
+    Pacer* const pacer = setup_.pacer;
+    Progress progress(setup_.options.progress, "sequential", setup_.run_end, pacer);
     std::uint64_t n = 0;
     bool interrupted = false;
     Time last = -kInf;
     while (!pending_.empty() && !error_ && !sink_.failed()) {
       if (!(pending_.top_time() < end)) break;
+      // Paced: a new time runs once the clock reaches it, everything below it committed.
+      // A stop or an interrupt ends the wait (Pacer), and is seen here rather than up to 1024
+      // events later.
+      if (pacer != nullptr && pending_.top_time() > last && !interrupted) [[unlikely]] {
+        const Time t = pending_.top_time();
+        pacer->observe(t);
+        pacer->wait_until(t);
+        if (stop_requested(setup_.options)) error_ = kStoppedMessage;
+        if (interrupt_requested(setup_.options)) interrupted = true;
+        if (error_ || interrupted) continue;
+        if (progress.due()) progress.maybe_print(t, n, n);
+      }
       // Interrupted: finish the events of the time in progress, so that everything below the
       // next time is committed and nothing at or above it.
       if (interrupted && pending_.top_time() != last) break;
@@ -130,7 +143,9 @@ class SequentialEngine final : public Engine {
 
 RunStats run_sequential(Setup& setup) {
   std::optional<CommitSink> own;
-  CommitSink& sink = setup.sink != nullptr ? *setup.sink : own.emplace(setup.model, setup.options);
+  CommitSink& sink = setup.sink != nullptr
+                         ? *setup.sink
+                         : own.emplace(setup.model, setup.options, nullptr, setup.pacer);
   SequentialEngine engine(setup, sink);
   return engine.run();
 }

@@ -155,6 +155,7 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   o.checkpoint_every = 0;            // nor checkpointed or resumed with it
   o.on_checkpoint = nullptr;
   o.resume = nullptr;
+  o.realtime = 0;  // nor paced: it is a measurement, and its outputs go nowhere
   // An interrupt during the twin stops it (a partial twin has no mean navigation time).
   if (o.stop == nullptr) o.stop = o.interrupt;
   o.interrupt = nullptr;

@@ -86,6 +86,12 @@ struct RunOptions {
   // Start from this checkpoint instead of from init() (the model built as for the run that took
   // it, Model::resume_outputs() called instead of open_outputs()). Any mode, threads and LPs.
   const Checkpoint* resume = nullptr;
+  // Real-time pacing (run.realtime): commit no faster than `realtime` units of virtual time per
+  // wall second (1 = real time; virtual time 0, or the checkpoint resumed from, at the start);
+  // optimistic workers run at most the window (or, unbounded, the lookahead) ahead of the clock.
+  // RunStats::lag_max and lag_mean say how far the committed time fell behind. 0 = as fast as
+  // possible. Timing only, never results.
+  double realtime = 0.0;
   // Reporting.
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none
@@ -164,6 +170,11 @@ struct RunStats {
   // by the front end that called it; not part of wall_seconds.
   double twin_wall_seconds = 0;
   std::uint64_t fingerprint = 0;
+  // RunOptions::realtime, and how far the committed virtual time trailed the wall clock's (in
+  // virtual time units; 0 when never behind): the largest lag and its mean over wall time.
+  double realtime = 0;
+  double lag_max = 0;
+  double lag_mean = 0;
   // RunOptions::interrupt stopped the run before its end time: every event below gvt_reached is
   // committed and its output delivered, nothing at or above it (the fingerprint and the counts
   // then cover a prefix of the run, not the whole). A complete run has gvt_reached = end_time.

@@ -22,7 +22,9 @@ namespace uavwarp::detail::optimistic {
 class Cluster {
  public:
   explicit Cluster(Setup& setup)
-      : sink(setup.sink != nullptr ? *setup.sink : own_sink_.emplace(setup.model, setup.options)),
+      : sink(setup.sink != nullptr
+                 ? *setup.sink
+                 : own_sink_.emplace(setup.model, setup.options, nullptr, setup.pacer)),
         sh(setup) {
     sh.t0 = std::chrono::steady_clock::now();
     for (unsigned w = 0; w < setup.threads; ++w) workers.push_back(std::make_unique<Worker>(sh, w));

@@ -43,7 +43,8 @@ class CommitThread {
         latest_round_(sources_, 0),
         remote_final_(sources_ - locals_, false),
         remote_counts_(sources_ - locals_),
-        progress_(sh.setup.options.progress && root_, "optimistic", sh.setup.run_end) {}
+        progress_(sh.setup.options.progress && root_, "optimistic", sh.setup.run_end,
+                  sh.setup.pacer) {}
 
   void run_until_workers_finish() {
     loop();
@@ -197,6 +198,8 @@ class CommitThread {
       return;
     }
     if (!sh_.failed()) merger_.deliver_below(bound, sink_);  // a failed run writes no more
+    if (Pacer* pacer = sh_.setup.pacer; pacer != nullptr && std::isfinite(bound))
+      pacer->observe(bound);
     profile_.write(rows_, bound == kInf
                               ? ~std::uint64_t{0}
                               : *std::min_element(latest_round_.begin(), latest_round_.end()));

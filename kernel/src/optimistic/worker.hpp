@@ -73,7 +73,11 @@ class Worker final : public Engine {
     gvt_interval_ = std::max(1u, o.gvt_interval);
     lookahead_ = std::max(0.0, setup_.model.lookahead());
     if (!causes_) throw std::bad_alloc();
-    bounded_ = window_ > 0 || adaptive_;
+    pacer_ = sh.setup.pacer;
+    // Paced, optimism runs ahead of the clock by the window, as it runs ahead of GVT; unbounded,
+    // by the lookahead, below which a paced run would otherwise be lock-step's.
+    if (pacer_ != nullptr) pace_ahead_ = window_ > 0 ? window_ : lookahead_;
+    bounded_ = window_ > 0 || adaptive_ || pacer_ != nullptr;
     message_log_ = setup_.message_log;
     safe_horizon_ = o.safe_horizon && lookahead_ > 0;
     burst_ = o.tuning.burst;
@@ -296,12 +300,18 @@ class Worker final : public Engine {
     if (!bounded_) return t < end_;
     return allowed_by_gvt(t) && !(adaptive_ && t > slowest_ + lead_.lead() && t > gvt_);
   }
-  // The bounds that only a newer GVT can lift (end time, window, throttle).
+  // The bounds that only a newer GVT can lift (end time, window, throttle), and the wall clock
+  // of a paced run, read again only once an event is past where it stood: a worker that waits
+  // for it takes part in the GVT rounds, so that the commit keeps up with the clock.
   bool allowed_by_gvt(Time t) const {
     if (!(t < end_)) return false;
     const double g = gvt_;
     if (window_ > 0 && !(t < g + window_) && !(t <= g)) return false;
     if (throttled_ && !(t <= g + lookahead_)) return false;
+    if (pacer_ != nullptr && t > pace_limit_) [[unlikely]] {
+      pace_limit_ = pacer_->now() + pace_ahead_;
+      if (t > pace_limit_) return false;
+    }
     return true;
   }
 
@@ -385,6 +395,10 @@ class Worker final : public Engine {
       std::this_thread::sleep_for(std::chrono::microseconds(50));
     }
     end_ = std::min(end_, sh_.cut_end.load(std::memory_order_relaxed));
+    // An interrupt's cut ends the run: a paced one reaches it without waiting for the clock
+    // (workers held by the clock from the start have run nothing, and their cut is the segment's
+    // end, which at a hundredth of real time could be hours away).
+    pace_limit_ = kInf;
   }
 
   // How long the current idle episode has lasted.
@@ -484,7 +498,10 @@ class Worker final : public Engine {
   bool cut_seen_ = false;
   double high_water_ = -kInf;  // the latest time an event ran at
   bool throttled_ = false;
-  bool bounded_ = false;  // any bound but end_time on which events may run (allowed())
+  bool bounded_ = false;             // any bound but end_time on which events may run (allowed())
+  const Pacer* pacer_ = nullptr;     // a paced run's clock (Setup::pacer)
+  double pace_ahead_ = 0;            // how far past the clock events may run
+  mutable Time pace_limit_ = -kInf;  // the clock's time, last read, plus pace_ahead_
   bool message_log_ = false;
   bool adaptive_chi_ = false;
   bool adaptive_ = false;
