@@ -77,7 +77,7 @@ class Worker final : public Engine {
     // Paced, optimism runs ahead of the clock by the window, as it runs ahead of GVT; unbounded,
     // by the lookahead, below which a paced run would otherwise be lock-step's.
     if (pacer_ != nullptr) pace_ahead_ = window_ > 0 ? window_ : lookahead_;
-    bounded_ = window_ > 0 || adaptive_ || pacer_ != nullptr;
+    update_bounded();
     message_log_ = setup_.message_log;
     safe_horizon_ = o.safe_horizon && lookahead_ > 0;
     burst_ = o.tuning.burst;
@@ -296,6 +296,7 @@ class Worker final : public Engine {
   Lp& lp_of(const Event* e) { return *sh_.lp_store[setup_.lp_of[e->dst_]]; }
 
   // Execution bounds ----------------------------------------------------------------------------
+  void update_bounded() { bounded_ = window_ > 0 || throttled_ || adaptive_ || pacer_ != nullptr; }
   bool allowed(Time t) const {
     if (!bounded_) return t < end_;
     return allowed_by_gvt(t) && !(adaptive_ && t > slowest_ + lead_.lead() && t > gvt_);

@@ -40,7 +40,7 @@ inline void Worker::gvt_step() {
   const std::uint64_t done = sh_.rounds.done();
   if (done > seen_round_) {
     throttled_ = sh_.throttle.throttled();
-    bounded_ = window_ > 0 || throttled_ || adaptive_ || pacer_ != nullptr;
+    update_bounded();
     // Every round completed since this worker last looked, oldest first, each with its own GVT
     // from the history: usually just `done`, but on the UAV paper scenario at 2 threads one
     // worker found two at once in 3% of the rounds (its profile lacked their rows when only the
