@@ -12,6 +12,7 @@ add_library(uavwarp_kernel
   src/optimistic.cpp
   src/segmented.cpp
   src/checkpoint.cpp
+  src/external.cpp
   src/comm/launch.cpp
   src/comm/progress_thread.cpp
 )

@@ -8,6 +8,10 @@ add_library(uavwarp_model
   uav/actors/sensor.cpp
   uav/actors/target.cpp
   uav/actors/uav.cpp
+  uav/actors/external_vehicle.cpp
+  uav/feed/feed_protocol.cpp
+  uav/feed/feed_replay.cpp
+  uav/feed/feed_server.cpp
   uav/common/messages.cpp
   uav/modules/kinematics.cpp
   uav/modules/knowledge.cpp

@@ -155,6 +155,13 @@ constexpr KeyFlag kKeyFlags[] = {
      "write a checkpoint every SIMTIME of simulated time, 0 = never (checkpoint.every)"},
     {"--checkpoint-dir", "checkpoint.dir", "DIR",
      "where checkpoints go; default OUT/checkpoints (checkpoint.dir)", true},
+    {"--feed", "feed.listen", "HOST:PORT",
+     "UAV model: let external vehicles connect here over TCP (docs/feed.md); needs --realtime; "
+     "recorded to OUT/feed.jsonl (feed.listen)",
+     true},
+    {"--replay-feed", "feed.replay", "FILE",
+     "UAV model: replay a recorded feed (a run's feed.jsonl) instead of listening (feed.replay)",
+     true},
 };
 
 // "--stats-json FILE" and the like: each must name a file.

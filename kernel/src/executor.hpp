@@ -14,6 +14,7 @@
 #include "time_limits.hpp"
 #include "uavwarp/checkpoint.hpp"
 #include "uavwarp/digest.hpp"
+#include "uavwarp/external.hpp"
 #include "uavwarp/model.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
@@ -84,6 +85,9 @@ struct Setup {
   // RunOptions::realtime > 0: the clock every executor paces by, for the whole run (segments
   // included). Null: as fast as possible.
   Pacer* pacer = nullptr;
+  // RunOptions::inputs: taken by the sequential loop at each new time, by lock-step worker 0 at
+  // each window, by optimistic worker 0 at each of its GVT cuts (external.hpp). Null: none.
+  ExternalInputs* inputs = nullptr;
 };
 
 // A pending event put back into a pending set, from a pool's allocate(payload bytes).

@@ -61,6 +61,7 @@ class LockstepWorker final : public Engine {
 
   // Read by others only between the two barriers of a window.
   std::vector<std::vector<Event*>> outbox;  // per destination worker
+  std::vector<Event*> external_in;          // inputs for this worker's LPs, from worker 0
   RecordBatch records_;
   std::optional<std::pair<EventKey, std::string>> error_;
   double next_time = kInf;
@@ -68,6 +69,9 @@ class LockstepWorker final : public Engine {
 
  private:
   void process_window(Time window_end);
+  // Worker 0, with every worker past the clock's wait for the window at `m`: the window's
+  // start (an input may lie below m) and its inputs, into each worker's external_in.
+  Time take_external(Time m);
 
   LockstepShared& sh_;
   unsigned id_;
@@ -103,6 +107,12 @@ struct LockstepShared {
   std::optional<std::string> failure;  // written by worker 0 between barriers
   std::uint64_t windows = 0;
   Time interrupted_at = kInf;  // the end of the window after which an interrupt stopped the run
+  // External inputs (Setup::inputs): the earliest time one not taken may have, and the window's
+  // start, both written by worker 0 between barriers; inputs taken below the end.
+  ExternalInputs* inputs = nullptr;
+  Time input_next = kInf;
+  Time window_start = kInf;
+  std::uint64_t inputs_taken = 0;
 };
 
 LockstepWorker::LockstepWorker(LockstepShared& sh, unsigned id)
@@ -167,9 +177,9 @@ void LockstepWorker::run() {
     // Phase 1: agree on the window. Everyone reads the mins published before the last barrier.
     double m = kInf;
     for (auto& w : sh_.workers) m = std::min(m, w->next_time);
+    if (sh_.inputs != nullptr) m = std::min(m, sh_.input_next);
     if (sh_.failed.load(std::memory_order_relaxed) || !(m < end)) break;
     window_start = m;
-    const Time window_end = std::min(end, window_start + la);
     // Paced: every worker waits for the clock to reach the window (the same m for all), so the
     // barrier below is not where they wait. Worker 0 has delivered everything below it.
     if (pacer != nullptr) {
@@ -177,6 +187,14 @@ void LockstepWorker::run() {
       pacer->wait_until(window_start);
     }
     sh_.barrier.arrive_and_wait();  // everyone has read next_time
+    if (sh_.inputs != nullptr) [[unlikely]] {
+      if (id_ == 0) sh_.window_start = take_external(m);
+      sh_.barrier.arrive_and_wait();  // the window's start and inputs are set
+      window_start = sh_.window_start;
+      for (Event* e : external_in) heap_.push(e);
+      external_in.clear();
+    }
+    const Time window_end = std::min(end, window_start + la);
     process_window(window_end);
     sh_.barrier.arrive_and_wait();  // every send of this window is in an outbox
     take_inbound();
@@ -207,6 +225,7 @@ void LockstepWorker::run() {
         sh_.failed.store(true, std::memory_order_relaxed);
       }
       ++sh_.windows;
+      if (sh_.inputs != nullptr) sh_.input_next = sh_.inputs->next();
       if (progress.due()) {
         std::uint64_t c = 0;
         for (auto& w : sh_.workers) c += w->committed;
@@ -216,6 +235,20 @@ void LockstepWorker::run() {
     sh_.barrier.arrive_and_wait();  // outboxes drained, next_time published, output delivered
   }
   progress.finish();
+}
+
+Time LockstepWorker::take_external(Time m) {
+  // The clock has reached m, so any input posted from now on lies at m + delay or later, past the
+  // window (delay >= lookahead): every input of the window has been posted. One posted during the
+  // wait may lie below m, and then starts the window.
+  const Time start = std::min(m, sh_.inputs->next());
+  const Time window_end = std::min(sh_.setup.options.end_time, start + lookahead_);
+  sh_.inputs->take(window_end, [&](PendingEvent&& p) {
+    ++sh_.inputs_taken;
+    Event* e = make_event(p, [&](std::size_t n) { return pool_.allocate(n); });
+    sh_.workers[sh_.worker_of_lp[sh_.setup.lp_of[e->dst_]]]->external_in.push_back(e);
+  });
+  return start;
 }
 
 void LockstepWorker::take_inbound() {
@@ -232,6 +265,8 @@ void LockstepWorker::release_all() {
     for (Event* e : box) pool_.release(e);
     box.clear();
   }
+  for (Event* e : external_in) pool_.release(e);
+  external_in.clear();
 }
 
 }  // namespace
@@ -248,6 +283,7 @@ RunStats run_lockstep(Setup& setup) {
                          ? *setup.sink
                          : own.emplace(setup.model, setup.options, nullptr, setup.pacer);
   LockstepShared sh(setup, sink);
+  sh.inputs = setup.inputs;
   for (unsigned w = 0; w < setup.threads; ++w) {
     sh.workers.push_back(std::make_unique<LockstepWorker>(sh, w));
     sh.batches.push_back(&sh.workers.back()->records_);
@@ -264,6 +300,7 @@ RunStats run_lockstep(Setup& setup) {
       sh.workers[sh.worker_of_lp[setup.lp_of[a]]]->init_actor(a);
   }
   for (auto& w : sh.workers) w->take_inbound();  // initial sends may cross workers
+  if (sh.inputs != nullptr) sh.input_next = sh.inputs->next();
   for (auto& w : sh.workers)
     if (w->error_) throw RunError(w->error_->second);
   {
@@ -284,6 +321,7 @@ RunStats run_lockstep(Setup& setup) {
   s.per_lp = sh.per_lp;
   for (auto& l : s.per_lp) l.processed = l.committed;
   s.gvt_rounds = sh.windows;
+  s.external_inputs = sh.inputs_taken;
   if (out != nullptr) {  // a run in segments: the model is finished by it
     const auto w = sh.fp.words();
     out->fingerprint.assign(w.begin(), w.end());

@@ -305,6 +305,22 @@ void add_rollback_cause(std::vector<RollbackCause>& causes, RollbackCause c) {
   }
 }
 
+// External inputs (external.hpp): the run must be able to take them where they are promised.
+void check_inputs(const ExternalInputs& in, const Setup& setup) {
+  const Time la = std::max(0.0, setup.model.lookahead());
+  if (!(in.delay() > 0) || in.delay() < la)
+    throw RunError("external inputs enter " + std::to_string(in.delay()) +
+                   " after the clock, which must be > 0 and at least the model's lookahead (" +
+                   std::to_string(la) + ")");
+  if (!in.replay() && !(setup.options.realtime > 0))
+    throw RunError(
+        "live external inputs need a paced run (run.realtime > 0): they are timed by the wall "
+        "clock");
+  if (setup.ranks > 1) throw RunError("external inputs are taken by a run of one process only");
+  if (setup.options.checkpoint_every > 0 || setup.options.resume != nullptr)
+    throw RunError("external inputs cannot be combined with checkpoints (yet)");
+}
+
 }  // namespace detail
 
 RunStats run(Model& model, const RunOptions& options) {
@@ -321,6 +337,20 @@ RunStats run(Model& model, const RunOptions& options) {
                   options.stop, options.interrupt);
     setup.pacer = &*pacer;
   }
+  if (ExternalInputs* in = options.inputs != nullptr ? options.inputs : model.external_inputs()) {
+    check_inputs(*in, setup);
+    setup.inputs = in;
+    std::function<Time()> clock;
+    if (pacer) clock = [p = &*pacer] { return p->now(); };
+    in->start(static_cast<ActorId>(setup.actors.size()), std::move(clock));
+  }
+  // The clock stops with the run, whatever ends it: the Pacer goes with this frame.
+  struct StopInputs {
+    ExternalInputs* in;
+    ~StopInputs() {
+      if (in != nullptr) in->stop();
+    }
+  } stop_inputs{setup.inputs};
   RunStats s = options.checkpoint_every > 0 || options.resume != nullptr
                    ? detail::run_segmented(setup)
                    : detail::run_mode(setup);
@@ -370,6 +400,7 @@ std::string stats_json(const RunStats& s) {
   j["realtime"] = s.realtime;
   j["lag_max"] = s.lag_max;
   j["lag_mean"] = s.lag_mean;
+  j["external_inputs"] = s.external_inputs;
   j["idle_seconds"] = s.idle_seconds;
   j["ranks"] = s.ranks;
   if (s.ranks > 1) j["mpi_progress"] = to_string(s.mpi_progress);

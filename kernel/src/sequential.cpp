@@ -52,8 +52,25 @@ class SequentialEngine final : public Engine {
     std::uint64_t n = 0;
     bool interrupted = false;
     Time last = -kInf;
-    while (!pending_.empty() && !error_ && !sink_.failed()) {
-      if (!(pending_.top_time() < end)) break;
+    // External inputs (external.hpp) may be taken at any point: each is later than the clock
+    // when it was posted, and every event run so far waited for the clock.
+    ExternalInputs* const inputs = setup_.inputs;
+    const bool live = inputs != nullptr && !inputs->replay() && pacer != nullptr;
+    std::uint64_t taken = 0;
+    while (!error_ && !sink_.failed()) {
+      if (inputs != nullptr && inputs->waiting()) [[unlikely]]
+        inputs->take(kInf, [&](PendingEvent&& p) {
+          taken += p.key.time < end ? 1 : 0;
+          pending_.push(make_event(p, [&](std::size_t b) { return pool_.allocate(b); }));
+        });
+      if (pending_.empty() || !(pending_.top_time() < end)) {
+        // Nothing left below the end, but a live input may still come: wait for it.
+        if (!live || interrupted || !(inputs->next() < end)) break;
+        pacer->wait_until(pacer->now() + inputs->delay());
+        if (stop_requested(setup_.options)) error_ = kStoppedMessage;
+        interrupted = interrupted || interrupt_requested(setup_.options);
+        continue;
+      }
       // Paced: a new time runs once the clock reaches it, everything below it committed.
       // A stop or an interrupt ends the wait (Pacer), and is seen here rather than up to 1024
       // events later.
@@ -65,6 +82,7 @@ class SequentialEngine final : public Engine {
         if (interrupt_requested(setup_.options)) interrupted = true;
         if (error_ || interrupted) continue;
         if (progress.due()) progress.maybe_print(t, n, n);
+        if (inputs != nullptr && inputs->waiting()) continue;  // one may come before t
       }
       // Interrupted: finish the events of the time in progress, so that everything below the
       // next time is committed and nothing at or above it.
@@ -98,6 +116,7 @@ class SequentialEngine final : public Engine {
     sink_.throw_if_failed();
     RunStats s;
     s.events_committed = s.events_processed = n;
+    s.external_inputs = taken;
     for (auto& lp : per_lp) lp.processed = lp.committed;
     s.per_lp = std::move(per_lp);
     s.interrupted = interrupted && !pending_.empty() && pending_.top_time() < end;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -10,11 +11,15 @@
 
 #include "uav/actors/abs.hpp"
 #include "uav/actors/broker.hpp"
+#include "uav/actors/external_vehicle.hpp"
 #include "uav/actors/gcs.hpp"
 #include "uav/actors/obstacle.hpp"
 #include "uav/actors/sensor.hpp"
 #include "uav/actors/target.hpp"
 #include "uav/actors/uav.hpp"
+#include "uav/feed/feed_protocol.hpp"
+#include "uav/feed/feed_replay.hpp"
+#include "uav/feed/feed_server.hpp"
 #include "uav/scenario/partition.hpp"
 #include "uavwarp/string_literal.hpp"
 
@@ -38,6 +43,16 @@ void count(ActorTotals& t, ActorId id, const ActorBase* actor) {
     t.reassignments += c.reassignments;
     t.decommits += c.decommits;
     t.secessions += c.secessions;
+    t.external_sightings += s.external_sightings;
+    t.external_heard += s.external_heard;
+  }
+  if constexpr (std::is_same_v<A, ExternalVehicleActor>) {
+    t.external_connected += s.link != Link::waiting;  // a hello came
+    t.external_lost += s.link == Link::lost;
+    t.external_states += s.states;
+    t.external_radios += s.radios;
+    t.external_reports += s.reports;
+    t.external_deliveries += s.deliveries;
   }
 }
 
@@ -60,6 +75,21 @@ UavModel::UavModel(const Params& p, const RunOptions& options, std::string listi
     metrics_.mnt = p.mnt;
     mnt_known_ = true;
   }
+  const FeedParams& f = p.feed;
+  if (!f.listen.empty()) {
+    if (!(options.realtime > 0))
+      throw ConfigError(origin +
+                        ": key 'feed.listen': a live feed needs a paced run (run.realtime "
+                        "> 0, or --realtime): the vehicles' inputs are timed by the "
+                        "wall clock");
+    inputs_ = std::make_unique<ExternalInputs>(sc_.dt());
+  } else if (!f.replay.empty()) {
+    inputs_ = std::make_unique<ExternalInputs>(sc_.dt(), feed::read_recording(f.replay, sc_));
+  }
+  if (inputs_ && (options.checkpoint_every > 0 || options.resume != nullptr))
+    throw ConfigError(origin + ": key '" +
+                      std::string(f.listen.empty() ? "feed.replay" : "feed.listen") +
+                      "': a run with a feed cannot be checkpointed or resumed (yet)");
 }
 
 // Ids as in Layout: UAVs, targets, obstacles, GCS, ABS, sensor cells, broker cells.
@@ -79,6 +109,8 @@ void UavModel::build(const std::function<bool(ActorId)>& local) {
     if (want(l.sensor(c))) owned_[l.sensor(c)] = std::make_unique<SensorCellActor>(sc_, c);
   for (std::uint32_t c = 0; c < l.broker_cells; ++c)
     if (want(l.broker(c))) owned_[l.broker(c)] = std::make_unique<BrokerCellActor>(sc_, c);
+  for (std::uint32_t k = 0; k < l.externals; ++k)
+    if (want(l.external(k))) owned_[l.external(k)] = std::make_unique<ExternalVehicleActor>(sc_, k);
   ptrs_.clear();
   for (auto& a : owned_) ptrs_.push_back(a.get());
   built_ = true;
@@ -108,6 +140,8 @@ ActorTotals UavModel::built_totals() const {
     count<SensorCellActor>(t, l.sensor(c), at(l.sensor(c)));
   for (std::uint32_t c = 0; c < l.broker_cells; ++c)
     count<BrokerCellActor>(t, l.broker(c), at(l.broker(c)));
+  for (std::uint32_t k = 0; k < l.externals; ++k)
+    count<ExternalVehicleActor>(t, l.external(k), at(l.external(k)));
   return t;
 }
 
@@ -132,6 +166,21 @@ std::vector<LpId> UavModel::partition(LpId lps) const {
 
 void UavModel::open_outputs(const std::string& out_dir) {
   out_dir_ = out_dir;
+  if (!sc_.p.feed.listen.empty()) {
+    // Vehicles may connect from here on; what they send before the run starts enters at its
+    // first slice.
+    if (out_dir.empty())
+      std::fprintf(stderr,
+                   "uavwarp: feed: no output directory (--out), so the feed is not recorded\n");
+    try {
+      server_ = std::make_unique<feed::FeedServer>(sc_, sc_.p.feed, *inputs_,
+                                                   out_dir.empty() ? "" : out_dir + "/feed.jsonl");
+    } catch (const std::runtime_error& e) {
+      throw ConfigError(e.what());  // names feed.listen (the address is taken, say)
+    }
+    std::fprintf(stderr, "uavwarp: feed: listening on %s:%u for %u vehicle(s)\n",
+                 sc_.p.feed.host.c_str(), server_->port(), sc_.p.feed.vehicles);
+  }
   collector_->open(out_dir, output_status());
 }
 
@@ -146,6 +195,7 @@ double UavModel::measure_mnt(const Params& p, const RunOptions& options) {
   twin.targets.positions.clear();
   twin.output.trajectory = false;
   twin.mnt = 0;
+  twin.feed = {};  // the twin flies the scenario's own UAVs only
   RunOptions o = options;
   o.progress = false;
   o.profile_path.clear();
@@ -204,6 +254,15 @@ UavModel::~UavModel() {
 }
 
 void UavModel::on_commit(const OutputRecord& record) {
+  if (record.channel == kFeedChannel) {  // to an external vehicle, live; a replay has none
+    if (server_ && record.bytes.size() >= sizeof(FeedOutHeader)) {
+      FeedOutHeader h;
+      std::memcpy(&h, record.bytes.data(), sizeof h);
+      server_->send(h.vehicle, feed::format_record(record.key.time, h,
+                                                   record.bytes.subspan(sizeof(FeedOutHeader))));
+    }
+    return;
+  }
   collector_->on_record(record);
 }
 
@@ -284,6 +343,15 @@ void UavModel::compute_metrics() {
     m.radio_messages_by_kind.emplace_back(radio_kind_name(static_cast<RadioKind>(k)),
                                           total.radio[k]);
 
+  m.external_slots = l.externals;
+  m.external_vehicles = {{"connected", total.external_connected},
+                         {"lost", total.external_lost},
+                         {"states", total.external_states},
+                         {"radio_sent", total.external_radios},
+                         {"reports", total.external_reports},
+                         {"radio_received", total.external_deliveries},
+                         {"sightings_by_uavs", total.external_sightings},
+                         {"radio_heard_by_uavs", total.external_heard}};
   m.contract_net = {{"calls", cnp.calls},
                     {"bids", cnp.bids},
                     {"awards", cnp.awards},
@@ -344,6 +412,7 @@ void UavModel::write_summary(const RunStats* stats) {
 }
 
 std::uint64_t UavModel::finish() {
+  if (server_) server_->finish("complete");
   collector_->finish();
   compute_metrics();
   write_tables();
@@ -352,6 +421,7 @@ std::uint64_t UavModel::finish() {
 }
 
 void UavModel::interrupted(Time) {
+  if (server_) server_->finish("interrupted");
   collector_->close_interrupted();
 }
 

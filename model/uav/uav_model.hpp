@@ -21,10 +21,15 @@
 #include "uav/output/share.hpp"
 #include "uav/scenario/params.hpp"
 #include "uav/scenario/scenario.hpp"
+#include "uavwarp/external.hpp"
 #include "uavwarp/model.hpp"
 #include "uavwarp/run.hpp"
 
 namespace uavwarp::uav {
+
+namespace feed {
+class FeedServer;
+}
 
 class UavModel final : public Model {
  public:
@@ -46,6 +51,10 @@ class UavModel final : public Model {
   // "The window": 10-20% faster than two slices on 2 cores, and no rollbacks).
   Time optimism_window() const override { return sc_.dt(); }
   std::string message_name(MsgType type) const override;
+  // A feed (feed.listen, feed.replay): the external vehicles' inputs; null without one.
+  ExternalInputs* external_inputs() override { return inputs_.get(); }
+  // The live feed's server, once open_outputs() has started it (null: none).
+  feed::FeedServer* feed_server() { return server_.get(); }
   std::vector<LpId> partition(LpId lps) const override;
   void open_outputs(const std::string& out_dir) override;
   void prepare(const RunOptions& options, Auxiliary how = Auxiliary::before) override;
@@ -95,6 +104,8 @@ class UavModel final : public Model {
   double twin_wall_seconds_ = 0;  // written by the twin's thread before twin_ is ready
   // Declared last: destroyed first, so the twin's thread (which reads twin_stop_ and writes
   // twin_wall_seconds_) has ended before anything it uses goes.
+  std::unique_ptr<ExternalInputs> inputs_;
+  std::unique_ptr<feed::FeedServer> server_;  // started by open_outputs()
   std::atomic<bool> twin_stop_{false};
   std::future<double> twin_;
 };

@@ -16,6 +16,7 @@ namespace uavwarp {
 
 struct RunOptions;
 struct RunStats;
+class ExternalInputs;
 
 // One record a handler emitted through Context::emit, delivered once its event has committed.
 struct OutputRecord {
@@ -77,6 +78,9 @@ class Model {
   // them again (`uavwarp compare` gives them to every repetition; the UAV model:
   // metrics.mnt=<the twin's MNT>). They must not change any result.
   virtual std::vector<std::string> auxiliary_results() const { return {}; }
+  // Inputs from outside the run that the model takes (uavwarp/external.hpp: a live feed, or a
+  // replay of one); run() takes them unless RunOptions::inputs names others. Null: none.
+  virtual ExternalInputs* external_inputs() { return nullptr; }
   // Called once after a successful run with the kernel's statistics (e.g. to write a summary).
   virtual void after_run(const RunStats& stats) { (void)stats; }
 

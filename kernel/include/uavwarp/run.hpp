@@ -16,6 +16,7 @@
 namespace uavwarp {
 
 struct Checkpoint;
+class ExternalInputs;
 
 enum class Mode { sequential, lockstep, optimistic };
 enum class Partitioning { block, round_robin, model };
@@ -92,6 +93,9 @@ struct RunOptions {
   // RunStats::lag_max and lag_mean say how far the committed time fell behind. 0 = as fast as
   // possible. Timing only, never results.
   double realtime = 0.0;
+  // Inputs from outside the run (uavwarp/external.hpp): live ones need realtime > 0; a replay
+  // runs in any mode, paced or not. One process, no checkpoints. Null: none.
+  ExternalInputs* inputs = nullptr;
   // Reporting.
   bool progress = false;         // a progress line on stderr about once a second
   std::string profile_path;      // --profile CSV; empty = none
@@ -175,6 +179,8 @@ struct RunStats {
   double realtime = 0;
   double lag_max = 0;
   double lag_mean = 0;
+  // External inputs that entered the run (RunOptions::inputs; committed ones: those below its end).
+  std::uint64_t external_inputs = 0;
   // RunOptions::interrupt stopped the run before its end time: every event below gvt_reached is
   // committed and its output delivered, nothing at or above it (the fingerprint and the counts
   // then cover a prefix of the run, not the whole). A complete run has gvt_reached = end_time.

@@ -48,6 +48,13 @@ class Cluster {
       for (ActorId a = 0; a < setup.actors.size(); ++a)
         if (setup.local(a)) workers[sh.worker_of_lp[setup.lp_of[a]].load()]->init_actor(a);
     }
+    // External inputs posted before the start (a replay's: all of them) go in as initial events:
+    // in a live run too nothing has run yet, so none can be a straggler.
+    if (ExternalInputs* in = setup.inputs)
+      in->take(kInf, [&](PendingEvent&& p) {
+        inputs_at_start += p.key.time < setup.options.end_time ? 1 : 0;
+        workers[sh.worker_of_lp[setup.lp_of[p.dst]].load()]->inject(p);
+      });
     for (auto& w : workers) w->flush_sends();
   }
 
@@ -121,7 +128,9 @@ class Cluster {
       s.events_rolled_back += lp->stats.rolled_back;
       s.rollbacks += lp->stats.rollbacks;
     }
+    s.external_inputs = inputs_at_start;
     for (auto& w : workers) {
+      s.external_inputs += w->inputs_taken();
       s.anti_messages += w->anti_messages();
       s.primary_rollbacks += w->primary();
       s.secondary_rollbacks += w->secondary();
@@ -155,6 +164,7 @@ class Cluster {
 
   // This process's traffic with the others (RankStats' message and byte counts), after the run.
   RankStats remote;
+  std::uint64_t inputs_at_start = 0;  // external inputs taken in as initial events
 
  private:
   std::optional<CommitSink> own_sink_;  // a whole run's; a run in segments shares one

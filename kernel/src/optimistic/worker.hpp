@@ -285,6 +285,7 @@ class Worker final : public Engine {
   std::uint64_t events_safe() const { return events_safe_; }
   std::uint64_t safe_violations() const { return safe_violations_; }
   std::uint64_t events_coasted() const { return coasted_; }
+  std::uint64_t inputs_taken() const { return inputs_taken_; }
   double idle_seconds() const { return static_cast<double>(idle_ns_) * 1e-9; }
   std::uint64_t remote_sent() const { return remote_sent_; }
   std::uint64_t remote_antis_sent() const { return remote_antis_sent_; }
@@ -466,6 +467,7 @@ class Worker final : public Engine {
   // GVT rounds, commit, LP moves (worker_rounds.hpp).
   void account_receipt(const Event* e);
   void cut(std::uint64_t r);
+  double take_external();
   std::int64_t memory_in_use() const;
   void fossil_collect(double g, std::uint64_t round);
   void commit(Lp& lp, double g, std::uint64_t round, RecordBatch& batch);
@@ -549,6 +551,7 @@ class Worker final : public Engine {
   bool cur_eager_ = false;
   RecordBatch eager_, eager_rest_;  // output of eagerly committed events, GVT not yet past it
   std::uint64_t events_safe_ = 0;
+  std::uint64_t inputs_taken_ = 0;  // external inputs taken at this worker's cuts
   std::uint64_t safe_violations_ = 0;
   std::uint64_t coasted_ = 0;
   // Across processes: records waiting for each global worker of the other processes (wire

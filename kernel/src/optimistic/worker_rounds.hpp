@@ -20,8 +20,9 @@ inline void Worker::account_receipt(const Event* e) {
 // are held here), then its earliest pending time and, for the round's completer, its memory,
 // counts and waiting time.
 inline void Worker::cut(std::uint64_t r) {
+  const double floor = setup_.inputs != nullptr && id_ == 0 ? take_external() : kInf;
   flush_sends();
-  double m = heap_.empty() ? kInf : heap_.top_time();
+  double m = std::min(floor, heap_.empty() ? kInf : heap_.top_time());
   for (const Event* d : deferred_) m = std::min(m, d->key_.time);
   gvt_member_.cut(r, m, [&] {
     slot_.mem_bytes.store(memory_in_use(), std::memory_order_relaxed);
@@ -31,6 +32,23 @@ inline void Worker::cut(std::uint64_t r) {
     slot_.idle_ns.store(idle_ns_ + (idling_ ? idle_episode_ns() : 0), std::memory_order_relaxed);
     slot_.lp_count.store(static_cast<std::uint32_t>(lps_.size()), std::memory_order_relaxed);
   });
+}
+
+// Worker 0 at its cut: every external input posted so far goes to its LP's worker before the cut,
+// so the round counts it (in transit, or pending here). Returns the bound on the round's GVT
+// for those not posted yet: the earliest time one may have, less the lookahead, so that the
+// round's safe horizon (GVT + lookahead) stays below every input still to come.
+[[gnu::cold, gnu::noinline]] inline double Worker::take_external() {
+  const Time next = setup_.inputs->take(kInf, [&](PendingEvent&& p) {
+    inputs_taken_ += p.key.time < end_ ? 1 : 0;
+    Event* e = make_event(p, [&](std::size_t n) { return pool_.allocate(n); });
+    const unsigned w = sh_.worker_of_lp[setup_.lp_of[e->dst_]].load(std::memory_order_acquire);
+    if (w == id_)
+      deferred_.push_back(e);  // a straggler to its LP, maybe: received between events
+    else
+      send_remote(e, w);
+  });
+  return next - lookahead_;
 }
 
 inline void Worker::gvt_step() {

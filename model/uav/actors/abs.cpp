@@ -41,6 +41,7 @@ void AbsActor::mission_complete(Context& ctx, double landing_time) {
   for (std::uint32_t k = l.towers; k < l.obstacles(); ++k) tell(l.obstacle(k));
   for (std::uint32_t c = 0; c < l.sensor_cells; ++c) tell(l.sensor(c));
   for (std::uint32_t c = 0; c < l.broker_cells; ++c) tell(l.broker(c));
+  for (std::uint32_t k = 0; k < l.externals; ++k) tell(l.external(k));
 }
 
 }  // namespace uavwarp::uav

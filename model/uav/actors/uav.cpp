@@ -39,7 +39,11 @@ void UavActor::on_event(Context& ctx, const Event& ev) {
       if (airborne) on_report(u, ev.as<SensorReport>());
       break;
     case kRadioDeliverMsg:
-      if (state.phase == Phase::mission) coop_on_radio(u, ev.as<RadioDeliver>().payload);
+      if (state.phase == Phase::mission) {
+        const RadioPayload& p = ev.as<RadioDeliver>().payload;
+        if (p.sender >= sc_.layout.uavs) ++state.external_heard;
+        coop_on_radio(u, p);
+      }
       break;
     default:
       ctx.fail("UAV " + std::to_string(index_) + ": unexpected message type " +
@@ -91,6 +95,7 @@ void UavActor::on_report(UavCtx&, const SensorReport& r) {
   obs.count = 0;
   for (std::uint16_t i = 0; i < r.count; ++i) {
     const Contact& c = r.contacts[i];
+    if (c.kind == ObjectKind::uav && c.id >= sc_.layout.uavs) ++state.external_sightings;
     if (c.kind == ObjectKind::tower || c.kind == ObjectKind::aircraft) {
       if (obs.count < kMaxObstaclesSeen) obs.items[obs.count++] = c;
     } else if (c.kind == ObjectKind::target) {

@@ -34,6 +34,14 @@ std::string_view message_kind_name(MsgType type) {
       return "flush";
     case kMissionCompleteMsg:
       return "mission_complete";
+    case kFeedHelloMsg:
+      return "feed_hello";
+    case kFeedStateMsg:
+      return "feed_state";
+    case kFeedRadioMsg:
+      return "feed_radio";
+    case kFeedLeaveMsg:
+      return "feed_leave";
     default:
       return {};
   }

@@ -230,6 +230,56 @@ struct RadioDeliver {
   }
 };
 
+// ---- an external vehicle's inputs (feed/, actors/external_vehicle.hpp) ----
+// Outside kMsgKinds: the actors' send counters (and so the summaries) are those of a run without
+// a feed; inputs come from the feed (kernel: kExternalSender), never from an actor.
+enum FeedMsgKind : MsgType {
+  kFeedHelloMsg = 64,
+  kFeedStateMsg,
+  kFeedRadioMsg,
+  kFeedLeaveMsg,
+};
+
+// A vehicle connected and took this slot.
+struct FeedHello {
+  static constexpr MsgType kType = kFeedHelloMsg;
+  std::uint32_t vehicle = 0;  // slot, 0..feed.vehicles-1
+  std::uint32_t unused = 0;
+};
+
+enum class VehicleMode : std::uint8_t { mission = 0, holding = 1, landed = 2 };
+
+// Where the vehicle says it is (its own clock's time, for the record only).
+struct FeedState {
+  static constexpr MsgType kType = kFeedStateMsg;
+  double time = 0;
+  Vec3 pos;
+  float vx = 0, vy = 0, heading = 0;
+  VehicleMode mode = VehicleMode::mission;
+  template <class A>
+  void serialize(A& a) {
+    a(time, pos, vx, vy, heading, mode);
+  }
+};
+
+// A message the vehicle broadcasts (or sends to one UAV) through the Active Broker. Its sender
+// and seq are the vehicle's (set by its actor).
+struct FeedRadio {
+  static constexpr MsgType kType = kFeedRadioMsg;
+  RadioPayload payload;
+  template <class A>
+  void serialize(A& a) {
+    a(payload);
+  }
+};
+
+// The vehicle left: said bye, or was lost (its connection broke, or it broke the protocol).
+struct FeedLeave {
+  static constexpr MsgType kType = kFeedLeaveMsg;
+  std::uint32_t lost = 0;  // 0: bye, 1: lost
+  std::uint32_t unused = 0;
+};
+
 // The Air Base System tells every clocked actor that the last UAV has landed.
 struct MissionComplete {
   static constexpr MsgType kType = kMissionCompleteMsg;

@@ -128,6 +128,8 @@ struct UavState {
   std::uint32_t served = 0;  // services completed
   std::uint32_t radio_seq = 0;
   std::uint32_t contacts_dropped = 0;
+  // External vehicles (feed/): how often this UAV's radar saw one, and radio messages from them.
+  std::uint32_t external_sightings = 0, external_heard = 0;
   TeamState team;
   Neighbours neighbours;
   SendCounters sent;

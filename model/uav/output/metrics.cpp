@@ -21,7 +21,7 @@ ordered_json seconds_or_null(double s) {
 }
 
 ordered_json metrics_object(const Metrics& m) {
-  return {
+  ordered_json j = {
       {"strategy", m.strategy},
       {"count_uavs", m.count_uavs},
       {"uavs", m.uavs},
@@ -49,6 +49,12 @@ ordered_json metrics_object(const Metrics& m) {
       {"radio_messages_by_kind", counts(m.radio_messages_by_kind)},
       {"result_fingerprint", to_hex(m.result_fingerprint)},
   };
+  if (m.external_slots > 0) {  // only with a feed: other runs' files are as they were
+    ordered_json e = {{"slots", m.external_slots}};
+    for (const auto& [name, n] : m.external_vehicles) e[name] = n;
+    j["external_vehicles"] = std::move(e);
+  }
+  return j;
 }
 
 // Strings come from the config (paths, names): bytes that are not UTF-8 become U+FFFD.

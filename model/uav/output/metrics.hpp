@@ -35,6 +35,9 @@ struct Metrics {
   Counts contract_net;              // calls, bids, awards, declines, reassignments, ...
   std::uint64_t contacts_dropped = 0, knowledge_evicted = 0;
   std::uint64_t trajectory_frames = 0;
+  // feed.vehicles > 0: slots, then what ActorTotals counts of the external vehicles.
+  std::uint32_t external_slots = 0;
+  Counts external_vehicles;
   Counts messages_by_type;  // logical: a fan-out to several cells counts once
   Counts radio_messages_by_kind;
   Counts kernel_messages_by_type;  // every kernel message (depends on the split)

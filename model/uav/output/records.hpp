@@ -17,6 +17,16 @@ enum Channel : ChannelId {
   kTargetEventChannel,
   kObstacleFrameChannel,
   kCollisionChannel,
+  kFeedChannel,  // to an external vehicle: FeedOutHeader, then its body (feed/feed_protocol.hpp)
+};
+
+// What the simulation hands an external vehicle once it has committed: a sensor report
+// (SensorReport follows) or a radio message (RadioPayload follows).
+enum class FeedOutKind : std::uint16_t { report = 1, radio = 2 };
+struct FeedOutHeader {
+  std::uint32_t vehicle;
+  FeedOutKind kind;
+  std::uint16_t pad = 0;
 };
 
 enum class Phase : std::uint8_t { await_route, await_takeoff, mission, holding, landed };

@@ -33,6 +33,14 @@ void ActorTotals::add(const ActorTotals& o) {
   for (std::size_t i = 0; i < radio.size(); ++i) radio[i] += o.radio[i];
   contacts_dropped += o.contacts_dropped;
   knowledge_evicted += o.knowledge_evicted;
+  external_sightings += o.external_sightings;
+  external_heard += o.external_heard;
+  external_connected += o.external_connected;
+  external_lost += o.external_lost;
+  external_states += o.external_states;
+  external_radios += o.external_radios;
+  external_reports += o.external_reports;
+  external_deliveries += o.external_deliveries;
   calls += o.calls;
   bids += o.bids;
   awards += o.awards;

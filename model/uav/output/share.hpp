@@ -24,6 +24,12 @@ struct ActorTotals {
   std::array<std::uint64_t, static_cast<std::size_t>(RadioKind::kinds)> radio{};
   // Summed over the UAVs.
   std::uint64_t contacts_dropped = 0, knowledge_evicted = 0;
+  // External vehicles: sightings and radio messages heard, over the UAVs; over the vehicles,
+  // those that connected and were lost, and the states, radio messages, reports and deliveries
+  // they had.
+  std::uint64_t external_sightings = 0, external_heard = 0;
+  std::uint64_t external_connected = 0, external_lost = 0, external_states = 0, external_radios = 0,
+                external_reports = 0, external_deliveries = 0;
   // The Contract Net's counters (TeamCounters), summed over the UAVs.
   std::uint64_t calls = 0, bids = 0, awards = 0, declines = 0, reassignments = 0, decommits = 0,
                 secessions = 0;

@@ -1,6 +1,10 @@
 #include "uav/scenario/params.hpp"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 namespace uavwarp::uav {
@@ -170,6 +174,39 @@ Params read_params(Config& c) {
   p.output.trajectory_interval =
       c.get_double("output.trajectory_interval", p.output.trajectory_interval, 0.01, kInf);
   p.mnt = c.get_double("metrics.mnt", p.mnt, 0.0, kInf);
+
+  FeedParams& f = p.feed;
+  f.listen = c.get_string("feed.listen", "");
+  f.allow_remote = c.get_bool("feed.allow_remote", f.allow_remote);
+  f.replay = c.get_string("feed.replay", "");
+  f.max_rate = c.get_double("feed.max_rate", f.max_rate, 1.0, 1e6);
+  f.vehicles = static_cast<std::uint32_t>(c.get_int("feed.vehicles", f.enabled() ? 2 : 0, 0, 64));
+  if (!f.listen.empty() && !f.replay.empty())
+    fail(c, "feed.replay", "a run either listens for vehicles (feed.listen) or replays them");
+  if (f.enabled() && f.vehicles == 0) fail(c, "feed.vehicles", "a feed needs at least one slot");
+  if (!f.listen.empty()) {
+    const std::size_t colon = f.listen.rfind(':');
+    if (colon == std::string::npos || colon == 0)
+      fail(c, "feed.listen",
+           "expected \"HOST:PORT\" (e.g. \"127.0.0.1:7600\"), got \"" + f.listen + "\"");
+    f.host = f.listen.substr(0, colon);
+    if (f.host == "localhost") f.host = "127.0.0.1";
+    const std::string port = f.listen.substr(colon + 1);
+    char* end = nullptr;
+    const long v = std::strtol(port.c_str(), &end, 10);
+    if (port.empty() || *end != '\0' || v < 0 || v > 65535)
+      fail(c, "feed.listen", "port \"" + port + "\" is not a number in 0..65535");
+    f.port = static_cast<std::uint16_t>(v);
+    in_addr addr{};
+    if (inet_pton(AF_INET, f.host.c_str(), &addr) != 1)
+      fail(c, "feed.listen", "host \"" + f.host + "\" is not an IPv4 address or localhost");
+    const bool loopback = (ntohl(addr.s_addr) >> 24) == 127;
+    if (!loopback && !f.allow_remote)
+      fail(c, "feed.listen",
+           "\"" + f.host +
+               "\" is not a loopback address: vehicles from other hosts could connect (set "
+               "feed.allow_remote = true to allow it)");
+  }
   return p;
 }
 

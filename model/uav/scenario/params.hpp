@@ -115,6 +115,18 @@ struct OutputParams {
   double trajectory_interval = 1.0;
 };
 
+// External vehicles (feed/README.md, docs/feed.md): live over TCP, or replayed from a recording.
+struct FeedParams {
+  std::string listen;  // feed.listen, "HOST:PORT" (IPv4; port 0: any free one); empty: none
+  std::string host;    // listen's parts
+  std::uint16_t port = 0;
+  bool allow_remote = false;   // feed.allow_remote: listen on an address other than loopback
+  std::string replay;          // feed.replay: a feed.jsonl to replay instead; empty: none
+  std::uint32_t vehicles = 0;  // feed.vehicles: slots (default 2 with a feed, else 0)
+  double max_rate = 200.0;     // feed.max_rate: messages per wall second per vehicle
+  bool enabled() const { return !listen.empty() || !replay.empty(); }
+};
+
 struct Params {
   UavParams uav;
   AreaParams area;
@@ -126,6 +138,7 @@ struct Params {
   BrokerParams broker;
   TeamParams team;
   OutputParams output;
+  FeedParams feed;
   double mnt = 0.0;  // metrics.mnt: known MNT; 0 = measure it with the target-free twin
 
   Rect simulation_area() const { return {0.0, 0.0, area.size.x, area.size.y}; }

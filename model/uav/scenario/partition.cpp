@@ -58,6 +58,9 @@ std::vector<LpId> spatial_partition(const Scenario& sc, LpId lps) {
   const double per_broker = 1.0 + 1.0 * l.uavs / l.broker_cells;
   for (std::uint32_t c = 0; c < l.broker_cells; ++c)
     order.emplace_back(key(sc.broker_grid.rect(c).center()), l.broker(c), per_broker);
+  // External vehicles start at the base like the UAVs (where they fly is theirs to say).
+  for (std::uint32_t k = 0; k < l.externals; ++k)
+    order.emplace_back(key(sc.bases[0]), l.external(k), 4.0);
   std::sort(order.begin(), order.end());
 
   double total = 0;

@@ -186,7 +186,8 @@ Scenario make_scenario(const Params& p, std::uint64_t seed, const std::string& o
                     static_cast<std::uint32_t>(s.towers.size()),
                     static_cast<std::uint32_t>(s.aircraft.size()),
                     s.sensor_grid.count(),
-                    s.broker_grid.count()};
+                    s.broker_grid.count(),
+                    p.feed.vehicles};
   return s;
 }
 
