@@ -14,6 +14,8 @@ add_dependencies(uavwarp_tests uavwarp)
 gtest_discover_tests(uavwarp_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # The plotting scripts in tools/ (Python, run by CTest).
 add_subdirectory(plots)
+# External vehicles over the feed, and replays of its recording (Python, run by CTest).
+add_subdirectory(feed)
 # Runs across processes, under mpirun.
 add_subdirectory(mpi)
 # The Simulation Viewer in headless Chromium.

@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """A reference external vehicle for uavwarp's feed (docs/feed.md), standard library only.
 
-It connects to a run started with --feed HOST:PORT, says hello, and then flies: a scripted route
-(--script FILE), or, with none, out from the base and round the mission area. It sends its state
-several times a wall second, watches the sensor reports and radio messages it is given, flies to
-the most attractive target it knows of (value over distance, as the paper's UAVs choose) and,
-with --share, broadcasts the targets it finds as the sharing strategy's "found" messages. It
-stops at the run's "end" line, or after --duration wall seconds (then it says bye), and can
-write what it saw to --summary FILE (JSON).
+It connects to a run started with --feed HOST:PORT and says hello. Then, as a UAV of the mission
+does, it asks the GCS for its route and the ABS for a take-off slot, flies the route once cleared,
+and asks for a landing slot at its end; or, with --script FILE, it flies that route from where
+the script starts, without GCS or ABS. It sends its state several times a wall second, watches
+the sensor reports and radio messages it is given, flies to the most attractive target it knows
+of (value over distance, as the paper's UAVs choose) or the one a team leader awards it, and, with
+--share, broadcasts the targets it finds as the sharing strategy's "found" messages. It stops at
+the run's "end" line, or after --duration wall seconds (then it says bye), and can write what it
+saw to --summary FILE (JSON).
 
     tools/feed_vehicle.py --connect 127.0.0.1:7600 --id scout-1 --share
 
@@ -68,9 +70,14 @@ class Vehicle:
         self.welcome = None
         self.targets = {}  # id -> {"x", "y", "value"}
         self.announced = set()
+        # await_route, await_takeoff, mission, holding (waiting to land), landed
+        self.phase = "mission" if self.script else "await_route"
+        self.route = []
+        self.awarded = None  # a target a team leader gave it: (id, x, y)
         self.summary = {"id": args.id, "vehicle": None, "uav": None, "reports": 0, "radio": {},
                         "radio_from": [], "uavs_seen": [], "targets_seen": [], "found_sent": 0,
-                        "states_sent": 0, "errors": [], "end": None}
+                        "states_sent": 0, "route_points": 0, "clearances": [], "errors": [],
+                        "end": None}
         self.sock = None
         self.buf = b""
 
@@ -119,10 +126,27 @@ class Vehicle:
             if self.pos is None:
                 start = self.script.get("start", m["base"])
                 self.pos = [float(start[0]), float(start[1]), self.altitude]
-            if not self.waypoints:  # out from the base, then round the area's middle
+            if self.phase == "await_route":
+                self.send({"type": "request", "what": "route"})
+            elif not self.waypoints:  # a script without waypoints: round the area's middle
                 w, h = m["area"][0], m["area"][1]
                 self.waypoints = [(w * 0.5, h * 0.35), (w * 0.35, h * 0.5), (w * 0.5, h * 0.65),
                                   (w * 0.65, h * 0.5)]
+        elif t == "route":
+            self.route[m["offset"]:m["offset"] + len(m["waypoints"])] = [
+                tuple(w) for w in m["waypoints"]]
+            if self.phase == "await_route" and len(self.route) >= m["total"]:
+                self.summary["route_points"] = len(self.route)
+                self.waypoints, self.loop, self.leg = list(self.route), False, 0
+                self.phase = "await_takeoff"
+                self.send({"type": "request", "what": "takeoff"})
+        elif t == "clearance":
+            self.summary["clearances"].append(m["what"])
+            if m["what"] == "takeoff" and self.phase == "await_takeoff":
+                self.phase = "mission"
+            elif m["what"] == "landing" and self.phase == "holding":
+                self.phase = "landed"
+                self.pos[2] = 0.0
         elif t == "report":
             self.summary["reports"] += 1
             found = []
@@ -152,6 +176,9 @@ class Vehicle:
             self.summary["radio"][kind] = self.summary["radio"].get(kind, 0) + 1
             if m.get("from") not in self.summary["radio_from"]:
                 self.summary["radio_from"].append(m.get("from"))
+            if kind == "award" and m.get("dest") == self.summary["uav"] and m.get("items"):
+                it = m["items"][0]
+                self.awarded = (it["id"], it["x"], it["y"])  # the contract: fly there
             if kind in ("found", "report", "award"):
                 for it in m.get("items", []):
                     self.targets.setdefault(it["id"], {"x": it["x"], "y": it["y"],
@@ -163,6 +190,13 @@ class Vehicle:
 
     # ---- flying ----
     def goal(self):
+        if self.phase != "mission":
+            return None  # on the ground, or holding over the base for its landing slot
+        if self.awarded is not None:
+            t = self.targets.get(self.awarded[0])
+            if t is None or t["value"] > 0:
+                return self.awarded[1], self.awarded[2]
+            self.awarded = None  # consumed: the contract is done
         if self.follow and self.targets:
             best, score = None, 0.0
             for t in self.targets.values():
@@ -172,6 +206,10 @@ class Vehicle:
             if best is not None:
                 return best["x"], best["y"]
         if self.leg >= len(self.waypoints):
+            if not self.script:  # the GCS route flown: back at the base, ask to land
+                self.phase = "holding"
+                self.send({"type": "request", "what": "landing"})
+                return None
             if not self.loop or not self.waypoints:
                 return None
             self.leg = 0
@@ -214,9 +252,10 @@ class Vehicle:
             if self.welcome is not None and now >= next_state:
                 vx, vy = self.move((now - last) * self.args.factor)
                 last = now
+                mode = {"mission": "mission", "holding": "holding"}.get(self.phase, "landed")
                 self.send({"type": "state", "time": (now - start) * self.args.factor,
                            "pos": [round(v, 3) for v in self.pos], "vel": [vx, vy],
-                           "heading": self.heading, "mode": "mission"})
+                           "heading": self.heading, "mode": mode})
                 self.summary["states_sent"] += 1
                 next_state = now + period
             select.select([self.sock], [], [], max(0.0, min(period, next_state - now)))

@@ -26,7 +26,9 @@ void AbsActor::on_event(Context& ctx, const Event& ev) {
     const double slot = runway_slot(now, state.runway_free[r.base], dt);
     state.runway_free[r.base] = slot + sc_.p.abs.landing_separation;
     counted_send(ctx, state.sent, sc_.layout.uav(r.uav), slot - now + dt, LandingClear{r.uav});
-    if (++state.landings == sc_.layout.uavs) mission_complete(ctx, slot + dt);
+    // The mission is the scenario's UAVs': an external vehicle lands when it likes.
+    if (r.uav < sc_.layout.uavs && ++state.landings == sc_.layout.uavs)
+      mission_complete(ctx, slot + dt);
   } else {
     ctx.fail("ABS: unexpected message type " + std::to_string(ev.type()));
   }

@@ -71,6 +71,33 @@ void ExternalVehicleActor::on_event(Context& ctx, const Event& ev) {
       ++state.deliveries;
       to_feed(ctx, k_, FeedOutKind::radio, ev.as<RadioDeliver>().payload);
       break;
+    case kFeedRequestMsg: {
+      if (state.link != Link::connected) break;
+      const Layout& l = sc_.layout;
+      ++state.requests;
+      switch (ev.as<FeedRequest>().what) {
+        case FeedAsk::route:
+          counted_send(ctx, state.sent, l.gcs(), sc_.dt(), RouteRequest{uav_index()});
+          break;
+        case FeedAsk::takeoff:
+          counted_send(ctx, state.sent, l.abs(), sc_.dt(), TakeoffRequest{uav_index(), 0});
+          break;
+        case FeedAsk::landing:
+          counted_send(ctx, state.sent, l.abs(), sc_.dt(), LandingRequest{uav_index(), 0});
+          break;
+      }
+      break;
+    }
+    case kRouteReplyMsg:
+      if (state.link == Link::connected) to_feed(ctx, k_, FeedOutKind::route, ev.as<RouteReply>());
+      break;
+    case kTakeoffClearMsg:
+    case kLandingClearMsg:
+      if (state.link == Link::connected)
+        to_feed(ctx, k_, FeedOutKind::clearance,
+                FeedClearance{ev.type() == kTakeoffClearMsg ? FeedAsk::takeoff : FeedAsk::landing,
+                              uav_index()});
+      break;
     case kMissionCompleteMsg:
       state.stopped = true;
       break;

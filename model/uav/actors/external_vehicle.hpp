@@ -4,7 +4,9 @@
 // last given every slice (so the UAVs' radar sees it, and it counts as a server of the targets
 // it is near), its radio messages go out through the broker cells in range, and the sensor
 // reports and radio messages it receives are handed to the feed once committed (kFeedChannel).
-// It takes no route from the GCS and no runway from the ABS: a real vehicle has its own.
+// On request it asks the GCS for a route of its own (the mission area shared among the slots) and
+// the ABS for take-off and landing slots at the first base, and hands the answers to the feed; its
+// landings are not the mission's (the ABS ends the mission when the scenario's UAVs have landed).
 #pragma once
 
 #include <cstdint>
@@ -26,7 +28,7 @@ struct ExternalState {
   std::uint32_t radio_seq = 0;
   Vec3 pos;
   float vx = 0, vy = 0, heading = 0;
-  std::uint32_t states = 0, radios = 0, reports = 0, deliveries = 0;
+  std::uint32_t states = 0, radios = 0, reports = 0, deliveries = 0, requests = 0;
   double last_state = 0;  // the vehicle's own time of its latest state
   SendCounters sent;
 };

@@ -12,7 +12,12 @@ void GcsActor::on_event(Context& ctx, const Event& ev) {
     return;
   }
   const std::uint32_t uav = ev.as<RouteRequest>().uav;
-  const auto& route = sc_.routes[uav];
+  const std::uint32_t k = uav - sc_.layout.uavs;  // an external vehicle's slot, past the UAVs
+  if (uav >= sc_.layout.uavs && k >= sc_.external_routes.size()) {
+    ctx.fail("GCS: a route request from UAV " + std::to_string(uav) + ", which does not exist");
+    return;
+  }
+  const auto& route = uav < sc_.layout.uavs ? sc_.routes[uav] : sc_.external_routes[k];
   for (std::size_t at = 0; at < route.size(); at += kRouteChunk) {
     RouteReply r;
     r.uav = uav;

@@ -42,6 +42,8 @@ std::string_view message_kind_name(MsgType type) {
       return "feed_radio";
     case kFeedLeaveMsg:
       return "feed_leave";
+    case kFeedRequestMsg:
+      return "feed_request";
     default:
       return {};
   }

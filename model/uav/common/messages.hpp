@@ -238,6 +238,7 @@ enum FeedMsgKind : MsgType {
   kFeedStateMsg,
   kFeedRadioMsg,
   kFeedLeaveMsg,
+  kFeedRequestMsg,
 };
 
 // A vehicle connected and took this slot.
@@ -271,6 +272,14 @@ struct FeedRadio {
   void serialize(A& a) {
     a(payload);
   }
+};
+
+// The vehicle asks the GCS for its route, or the ABS for a take-off or landing slot.
+enum class FeedAsk : std::uint32_t { route = 1, takeoff = 2, landing = 3 };
+struct FeedRequest {
+  static constexpr MsgType kType = kFeedRequestMsg;
+  FeedAsk what = FeedAsk::route;
+  std::uint32_t unused = 0;
 };
 
 // The vehicle left: said bye, or was lost (its connection broke, or it broke the protocol).

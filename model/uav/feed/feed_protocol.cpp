@@ -174,6 +174,22 @@ std::variant<Inbound, Rejected> parse_message(const json& j, const Scenario& sc,
   if (!hello_seen) return Rejected{"'" + t + "' before hello"};
   if (t == "state") return parse_state(j, sc, last_time);
   if (t == "radio") return parse_radio(j);
+  if (t == "request") {
+    if (auto f = unknown_field(j, {"type", "what"}))
+      return Rejected{"unknown field '" + *f + "' in request"};
+    const auto w = j.find("what");
+    const std::string what = w != j.end() && w->is_string() ? w->get<std::string>() : "";
+    FeedRequest r;
+    if (what == "route")
+      r.what = FeedAsk::route;
+    else if (what == "takeoff")
+      r.what = FeedAsk::takeoff;
+    else if (what == "landing")
+      r.what = FeedAsk::landing;
+    else
+      return Rejected{"request: field 'what' must be \"route\", \"takeoff\" or \"landing\""};
+    return Inbound{r};
+  }
   if (t == "bye") {
     if (auto f = unknown_field(j, {"type"})) return Rejected{"unknown field '" + *f + "' in bye"};
     return Inbound{Bye{}};
@@ -249,6 +265,23 @@ std::string format_record(double time, const FeedOutHeader& h, std::span<const s
     std::memcpy(&p, body.data(), sizeof p);
     j = {{"type", "radio"}, {"time", time}};
     j.update(payload_json(p));
+  } else if (h.kind == FeedOutKind::route && body.size() == sizeof(RouteReply)) {
+    RouteReply r;
+    std::memcpy(&r, body.data(), sizeof r);
+    json points = json::array();
+    for (std::uint16_t i = 0; i < r.count && i < kRouteChunk; ++i)
+      points.push_back({r.waypoints[i].x, r.waypoints[i].y});
+    j = {{"type", "route"},
+         {"time", time},
+         {"total", r.total},
+         {"offset", r.offset},
+         {"waypoints", points}};
+  } else if (h.kind == FeedOutKind::clearance && body.size() == sizeof(FeedClearance)) {
+    FeedClearance c;
+    std::memcpy(&c, body.data(), sizeof c);
+    j = {{"type", "clearance"},
+         {"time", time},
+         {"what", c.what == FeedAsk::takeoff ? "takeoff" : "landing"}};
   } else {
     j = {{"type", "error"}, {"message", "internal: an unreadable record"}};
   }

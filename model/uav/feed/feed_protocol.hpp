@@ -26,7 +26,7 @@ struct Hello {
 };
 struct Bye {};
 // A vehicle message, checked: one of these, or an error saying why it was dropped.
-using Inbound = std::variant<Hello, FeedState, FeedRadio, Bye>;
+using Inbound = std::variant<Hello, FeedState, FeedRadio, FeedRequest, Bye>;
 struct Rejected {
   std::string why;
 };

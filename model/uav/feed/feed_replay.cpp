@@ -75,6 +75,8 @@ std::vector<PendingEvent> read_recording(const std::string& path, const Scenario
       out.push_back(input(t, seq, dst, *s));
     } else if (const auto* r = std::get_if<FeedRadio>(&m)) {
       out.push_back(input(t, seq, dst, *r));
+    } else if (const auto* q = std::get_if<FeedRequest>(&m)) {
+      out.push_back(input(t, seq, dst, *q));
     } else {
       out.push_back(input(t, seq, dst, FeedLeave{0, 0}));
     }

@@ -305,6 +305,8 @@ void FeedServer::handle_line(Connection& c, std::string_view line) {
     post(c, *s, j);
   } else if (const auto* r = std::get_if<FeedRadio>(&in)) {
     post(c, *r, j);
+  } else if (const auto* q = std::get_if<FeedRequest>(&in)) {
+    post(c, *q, j);
   } else {  // bye
     c.left = true;
     post(c, FeedLeave{0, 0}, json{{"type", "bye"}});

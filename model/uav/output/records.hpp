@@ -21,8 +21,14 @@ enum Channel : ChannelId {
 };
 
 // What the simulation hands an external vehicle once it has committed: a sensor report
-// (SensorReport follows) or a radio message (RadioPayload follows).
-enum class FeedOutKind : std::uint16_t { report = 1, radio = 2 };
+// (SensorReport follows), a radio message
+// (RadioPayload follows), one part of its route (RouteReply follows) or an ABS clearance
+// (FeedClearance follows).
+enum class FeedOutKind : std::uint16_t { report = 1, radio = 2, route = 3, clearance = 4 };
+struct FeedClearance {
+  FeedAsk what;  // takeoff or landing
+  std::uint32_t uav;
+};
 struct FeedOutHeader {
   std::uint32_t vehicle;
   FeedOutKind kind;

@@ -178,6 +178,18 @@ Scenario make_scenario(const Params& p, std::uint64_t seed, const std::string& o
     s.routes.push_back(std::move(r));
     s.uav_base.push_back(base);
   }
+  // External vehicles get routes of their own, the mission area shared among them, ending at the
+  // first base: the scenario's UAVs keep theirs whether or not any vehicle connects.
+  if (p.feed.vehicles > 0)
+    for (std::vector<Vec2> r :
+         sweep_routes(p.area.mission, p.gcs.route, p.gcs.lane_spacing, p.feed.vehicles)) {
+      r.push_back(s.bases[0]);
+      if (r.size() > 0xFFFF)
+        throw ConfigError(origin + ": an external vehicle's route has " + std::to_string(r.size()) +
+                          " waypoints, more than a route message can number: use a wider "
+                          "gcs.lane_spacing or more feed.vehicles");
+      s.external_routes.push_back(std::move(r));
+    }
   const Rect area = p.simulation_area();
   s.sensor_grid = CellGrid(area, p.sensor.cells_x, p.sensor.cells_y);
   s.broker_grid = CellGrid(area, p.broker.cells_x, p.broker.cells_y);

@@ -44,6 +44,7 @@ struct Scenario {
   std::vector<Vec2> bases;
   std::vector<std::uint32_t> uav_base;
   std::vector<std::vector<Vec2>> routes;  // global waypoints, the last one the UAV's base
+  std::vector<std::vector<Vec2>> external_routes;  // the same for each external vehicle slot
   std::vector<TargetSpec> targets;
   std::vector<TowerSpec> towers;
   std::vector<AircraftSpec> aircraft;
