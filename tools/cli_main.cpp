@@ -132,6 +132,7 @@ struct Args {
   std::string out_dir, stats_json, profile, message_log;
   bool quiet = false;
   bool check_determinism = false;
+  int serve = -1;  // --serve PORT: the live view (0: any free port); -1: none
 };
 
 // Flags that stand for one config key: each becomes an override where it stands on the line, so
@@ -228,11 +229,21 @@ std::optional<Args> parse_args(int argc, char** argv) {
     app.add_option(f.flag, a.*f.member, f.help)->type_name(f.value_name);
   app.add_flag("--quiet", a.quiet, "no progress line and no summary");
   if (a.command == "run")
+    app.add_option("--serve", a.serve,
+                   "serve a live view of the run on http://127.0.0.1:PORT/ while it goes on "
+                   "(0: any free port, printed on stderr): the committed mission, GVT, lag and "
+                   "rollbacks per LP")
+        ->type_name("PORT")
+        ->check(CLI::Range(0, 65535));
+  if (a.command == "run")
     app.add_flag("--check-determinism", a.check_determinism,
                  "for model authors: run sequentially, then optimistically with rollbacks "
                  "provoked, and report the first committed message that differs (exit 3); "
                  "writes no files");
   if (uwcli::parse(app, argc, argv)) return std::nullopt;
+  if (a.check_determinism && a.serve >= 0)
+    throw UsageError("--check-determinism runs nothing to watch: drop --serve" +
+                     uwcli::see_help(app));
   for (const PathFlag& f : kPathFlags) {
     if (app.count(f.flag) == 0) continue;
     uwcli::require_path(a.*f.member, f.flag, app);
@@ -485,6 +496,35 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
   }
   if (from != nullptr) c.options.resume = &from->found.checkpoint;
 
+  // The live view: the kernel's figures and the model's committed picture, twice a second, from
+  // the thread that delivers committed output (so the picture is of what is committed).
+  std::unique_ptr<uavwarp::view::LiveView> live;
+  if (a.serve >= 0) {
+    try {
+      live = std::make_unique<uavwarp::view::LiveView>(a.serve);
+    } catch (const std::runtime_error& e) {
+      throw OutputSetupError(e.what());
+    }
+    std::fprintf(stderr, "uavwarp: live view at http://127.0.0.1:%d/\n", live->port());
+    const uavwarp::RunOptions& o = c.options;
+    c.options.on_live = [&live, &c, &o](const uavwarp::LiveReport& r) {
+      nlohmann::json k = {{"model", std::string(c.model->name())},
+                          {"mode", std::string(uavwarp::to_string(o.mode))},
+                          {"threads", o.threads},
+                          {"end_time", o.end_time},
+                          {"realtime", o.realtime},
+                          {"wall_seconds", r.wall_seconds},
+                          {"gvt", r.gvt},
+                          {"committed", r.committed},
+                          {"processed", r.processed},
+                          {"lag", r.lag},
+                          {"lag_max", r.lag_max}};
+      k["lp_rollbacks"] =
+          r.lp_rollbacks != nullptr ? nlohmann::json(*r.lp_rollbacks) : nlohmann::json::array();
+      live->update(k.dump(), c.model->live_state());
+    };
+  }
+
   try {
     try {
       // A file it cannot create: OutputError, handled below. Resuming, each file is cut back to
@@ -502,6 +542,19 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
     }
     uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
     stats.twin_wall_seconds = c.model->auxiliary_wall_seconds();
+    if (live) {  // the end, as the run's statistics say it
+      nlohmann::json k = nlohmann::json::parse(uavwarp::stats_json(stats));
+      k["gvt"] = stats.interrupted ? stats.gvt_reached : stats.end_time;
+      k["committed"] = stats.events_committed;
+      k["processed"] = stats.events_processed;
+      k["lag"] = 0.0;
+      nlohmann::json per = nlohmann::json::array();
+      for (const auto& l : stats.per_lp) per.push_back(l.rollbacks);
+      k["lp_rollbacks"] = per;
+      k.erase("per_lp");
+      live->update(k.dump(), c.model->live_state());
+      live->finish(stats.interrupted ? "interrupted" : "complete");
+    }
     if (!stats.interrupted) c.model->after_run(stats);  // (its summary is of a whole run)
     c.model->output_status().throw_if_failed();
     const std::string json = uavwarp::stats_json(stats);

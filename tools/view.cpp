@@ -20,6 +20,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -573,6 +574,99 @@ int view_main(int argc, char** argv) {
   server.join();
   std::printf("uavwarp view: stopped\n");
   return 0;
+}
+
+// ---- the live view ----
+
+struct LiveView::Impl {
+  httplib::Server svr;
+  std::thread thread;
+  std::atomic<bool> listen_returned{false};
+  int port = -1;
+  std::mutex mu;  // the fields below
+  std::string status = "running", kernel = "null", model = "{}";
+  // (wall s, GVT, lag, committed) at each report: a page opened late still draws the whole run.
+  std::vector<std::array<double, 4>> history;
+};
+
+LiveView::LiveView(int port) : impl_(std::make_unique<Impl>()) {
+  const char* env = std::getenv("UAVWARP_VIEWER_DIR");
+  const fs::path assets =
+      env && *env ? fs::path(env) : uwcli::data_path(UAVWARP_VIEWER_DIR, "viewer");
+  const fs::path src = assets / "src";
+  std::error_code ec;
+  if (!fs::is_regular_file(src / "live.html", ec))
+    throw std::runtime_error("--serve: no live view at " + src.string() +
+                             " (expected live.html; set UAVWARP_VIEWER_DIR to the source "
+                             "tree's tools/viewer)");
+  Impl& im = *impl_;
+  im.svr.Get("/", [src](const httplib::Request& req, httplib::Response& res) {
+    serve_file(src / "live.html", req, res);
+  });
+  im.svr.Get(R"(/app/(.+))", [src](const httplib::Request& req, httplib::Response& res) {
+    if (auto p = inside(src, req.matches[1].str()))
+      serve_file(*p, req, res);
+    else
+      res.status = 404;
+  });
+  im.svr.Get("/api/live", [&im](const httplib::Request&, httplib::Response& res) {
+    std::string body;
+    {
+      std::lock_guard lock(im.mu);
+      body.reserve(im.model.size() + im.kernel.size() + im.history.size() * 64 + 64);
+      body += "{\"status\":\"" + im.status + "\",\"kernel\":" + im.kernel + ",\"history\":[";
+      char buf[128];
+      for (std::size_t i = 0; i < im.history.size(); ++i) {
+        const auto& h = im.history[i];
+        std::snprintf(buf, sizeof buf, "%s[%.6g,%.10g,%.6g,%.0f]", i ? "," : "", h[0], h[1], h[2],
+                      h[3]);
+        body += buf;
+      }
+      body += "],\"model\":" + im.model + "}";
+    }
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(body, "application/json");
+  });
+  ::signal(SIGPIPE, SIG_IGN);  // as in view_main: a closed tab must not end the run
+  const char* host = "127.0.0.1";
+  im.port =
+      port == 0 ? im.svr.bind_to_any_port(host) : (im.svr.bind_to_port(host, port) ? port : -1);
+  if (im.port < 0)
+    throw std::runtime_error("--serve " + std::to_string(port) + ": cannot listen on " + host +
+                             (port ? ": port in use or not allowed" : ": no free port"));
+  im.thread = std::thread([&im] {
+    im.svr.listen_after_bind();
+    im.listen_returned = true;
+  });
+}
+
+LiveView::~LiveView() {
+  Impl& im = *impl_;
+  // stop() before the listen loop has begun is lost (view_main says why): wait for it first.
+  while (!im.svr.is_running() && !im.listen_returned)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  im.svr.stop();
+  im.thread.join();
+}
+
+int LiveView::port() const {
+  return impl_->port;
+}
+
+void LiveView::update(const std::string& kernel, const std::string& model) {
+  const json k = json::parse(kernel, nullptr, false);
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  im.kernel = kernel;
+  im.model = model;
+  if (k.is_object() && im.history.size() < 100000)
+    im.history.push_back({k.value("wall_seconds", 0.0), k.value("gvt", 0.0), k.value("lag", 0.0),
+                          static_cast<double>(k.value("committed", std::uint64_t{0}))});
+}
+
+void LiveView::finish(const std::string& status) {
+  std::lock_guard lock(impl_->mu);
+  impl_->status = status;
 }
 
 }  // namespace uavwarp::view

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,5 +28,29 @@ std::vector<FileCheck> check_run_dir(const std::filesystem::path& dir,
 
 // The subcommand; argv[0] is "view". Returns the exit status.
 int view_main(int argc, char** argv);
+
+// `uavwarp run --serve PORT`: the live view of a run while it goes on (tools/viewer/src/live.html),
+// on 127.0.0.1. The page polls /api/live, which holds the latest report: the kernel's figures
+// (GVT, events, efficiency, lag, rollbacks per LP), their history, and the model's picture of
+// the committed state (Model::live_state).
+class LiveView {
+ public:
+  // Listens on port (0: any free one). Throws std::runtime_error when it cannot, or when the
+  // viewer's files are not found.
+  explicit LiveView(int port);
+  ~LiveView();
+  LiveView(const LiveView&) = delete;
+  LiveView& operator=(const LiveView&) = delete;
+  int port() const;
+  // From any thread: the kernel's figures (a JSON object's text, with "wall_seconds", "gvt",
+  // "lag" and "committed") and the model's state (a JSON object's text).
+  void update(const std::string& kernel, const std::string& model);
+  // The run is over ("complete", "interrupted", "failed"): the page stops asking.
+  void finish(const std::string& status);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace uavwarp::view

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <span>
 #include <string>
 #include <vector>
@@ -88,6 +89,9 @@ struct Setup {
   // RunOptions::inputs: taken by the sequential loop at each new time, by lock-step worker 0 at
   // each window, by optimistic worker 0 at each of its GVT cuts (external.hpp). Null: none.
   ExternalInputs* inputs = nullptr;
+  // Optimistic mode: the workers hand the commit thread a profile row per LP and round, for the
+  // --profile file or the live view's rollbacks per LP (RunOptions::on_live).
+  bool profile_rows = false;
 };
 
 // A pending event put back into a pending set, from a pool's allocate(payload bytes).
@@ -200,21 +204,29 @@ class CommitSink {
 };
 
 // A line on stderr about once a second.
+// The progress line (about once a second) and the live view's reports (RunOptions::on_live,
+// about twice a second), both from the thread that delivers committed output.
 class Progress {
  public:
-  // pacer: a paced run's clock, whose lag the line shows (read on the thread that observes it).
-  Progress(bool enabled, std::string_view mode, Time end, const Pacer* pacer = nullptr);
-  // gvt: committed virtual time; processed/committed: totals so far.
+  // print: the progress line; pacer: a paced run's clock, whose lag the line shows (read on the
+  // thread that observes it); live: RunOptions::on_live, or null.
+  Progress(bool print, std::string_view mode, Time end, const Pacer* pacer = nullptr,
+           const std::function<void(const LiveReport&)>* live = nullptr);
+  // gvt: committed virtual time (everything below it delivered); processed/committed: totals.
   void maybe_print(Time gvt, std::uint64_t committed, std::uint64_t processed);
   void finish();
   bool due() const;
+  // Optimistic mode: each LP's rollbacks so far, which the live reports carry.
+  void set_lp_rollbacks(const std::vector<std::uint64_t>* r) { lp_rollbacks_ = r; }
 
  private:
-  bool enabled_;
+  bool print_;
   std::string mode_;
   Time end_;
   const Pacer* pacer_;
-  std::chrono::steady_clock::time_point start_, last_;
+  const std::function<void(const LiveReport&)>* live_;
+  const std::vector<std::uint64_t>* lp_rollbacks_ = nullptr;
+  std::chrono::steady_clock::time_point start_, last_, last_live_;
   std::uint64_t last_committed_ = 0;
   bool printed_ = false;
 };

@@ -171,7 +171,8 @@ void LockstepWorker::run() {
   const Time end = sh_.setup.options.end_time;
   const Time la = sh_.setup.model.lookahead();
   Pacer* const pacer = sh_.setup.pacer;
-  Progress progress(id_ == 0 && sh_.setup.options.progress, "lockstep", sh_.setup.run_end, pacer);
+  Progress progress(id_ == 0 && sh_.setup.options.progress, "lockstep", sh_.setup.run_end, pacer,
+                    id_ == 0 ? &sh_.setup.options.on_live : nullptr);
   Time window_start = -kInf;  // the first window starts at the earliest initial event
   for (;;) {
     // Phase 1: agree on the window. Everyone reads the mins published before the last barrier.

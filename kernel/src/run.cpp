@@ -150,6 +150,7 @@ Setup prepare(Model& model, const RunOptions& options) {
     a->saved_epoch_ = ~std::uint64_t{0};
   }
   s.message_log = !options.message_log_path.empty() || bool(options.on_committed_message);
+  s.profile_rows = !options.profile_path.empty() || bool(options.on_live);
   s.run_end = options.end_time;
   return s;
 }
@@ -203,21 +204,40 @@ void CommitSink::interrupt_model(Time gvt) {
   throw_if_failed();
 }
 
-Progress::Progress(bool enabled, std::string_view mode, Time end, const Pacer* pacer)
-    : enabled_(enabled),
+Progress::Progress(bool print, std::string_view mode, Time end, const Pacer* pacer,
+                   const std::function<void(const LiveReport&)>* live)
+    : print_(print),
       mode_(mode),
       end_(end),
       pacer_(pacer),
+      live_(live != nullptr && *live ? live : nullptr),
       start_(std::chrono::steady_clock::now()),
-      last_(start_) {}
+      last_(start_),
+      last_live_(start_) {}
 
 bool Progress::due() const {
-  return enabled_ && std::chrono::steady_clock::now() - last_ >= std::chrono::seconds(1);
+  const auto now = std::chrono::steady_clock::now();
+  return (print_ && now - last_ >= std::chrono::seconds(1)) ||
+         (live_ != nullptr && now - last_live_ >= std::chrono::milliseconds(500));
 }
 
 void Progress::maybe_print(Time gvt, std::uint64_t committed, std::uint64_t processed) {
-  if (!due()) return;
   const auto now = std::chrono::steady_clock::now();
+  if (live_ != nullptr && now - last_live_ >= std::chrono::milliseconds(500)) {
+    LiveReport r;
+    r.wall_seconds = std::chrono::duration<double>(now - start_).count();
+    r.gvt = gvt;
+    r.committed = committed;
+    r.processed = processed;
+    if (pacer_ != nullptr) {
+      r.lag = pacer_->lag();
+      r.lag_max = pacer_->lag_max();
+    }
+    r.lp_rollbacks = lp_rollbacks_;
+    (*live_)(r);
+    last_live_ = now;
+  }
+  if (!(print_ && now - last_ >= std::chrono::seconds(1))) return;
   const double dt = std::chrono::duration<double>(now - last_).count();
   const double rate = static_cast<double>(committed - last_committed_) / dt;
   const double eff =

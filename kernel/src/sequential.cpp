@@ -48,7 +48,8 @@ class SequentialEngine final : public Engine {
     std::vector<LpStats> per_lp(setup_.lps);
     const Time end = setup_.options.end_time;
     Pacer* const pacer = setup_.pacer;
-    Progress progress(setup_.options.progress, "sequential", setup_.run_end, pacer);
+    Progress progress(setup_.options.progress, "sequential", setup_.run_end, pacer,
+                      &setup_.options.on_live);
     std::uint64_t n = 0;
     bool interrupted = false;
     Time last = -kInf;

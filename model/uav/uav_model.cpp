@@ -23,6 +23,8 @@
 #include "uav/scenario/partition.hpp"
 #include "uavwarp/string_literal.hpp"
 
+#include <nlohmann/json.hpp>
+
 namespace uavwarp::uav {
 namespace {
 
@@ -69,6 +71,8 @@ UavModel::UavModel(const Params& p, const RunOptions& options, std::string listi
                    const std::string& origin)
     : sc_(make_scenario(p, options.seed, origin)), options_(options), listing_(std::move(listing)) {
   collector_ = std::make_unique<Collector>(sc_);
+  external_frames_.assign(sc_.layout.externals,
+                          UavFrame{kBroadcast, Phase::landed, Role::none, 0, -1, -1, 0, 0, 0, 0});
   metrics_.strategy = to_string(p.uav.strategy);
   metrics_.count_uavs = p.targets.count_uavs;
   if (p.mnt > 0) {
@@ -253,7 +257,36 @@ UavModel::~UavModel() {
   twin_stop_.store(true, std::memory_order_relaxed);
 }
 
+std::string UavModel::live_state() const {
+  nlohmann::json j;
+  const Vec3 size = sc_.p.area.size;
+  const Rect& m = sc_.p.area.mission;
+  j["area"] = {size.x, size.y};
+  j["mission"] = {m.x0, m.y0, m.x1, m.y1};
+  j["base"] = {sc_.bases[0].x, sc_.bases[0].y};
+  auto& uavs = j["uavs"] = nlohmann::json::array();
+  for (const UavFrame& f : collector_->uav_frames())
+    uavs.push_back({f.x, f.y, f.heading, static_cast<int>(f.phase), static_cast<int>(f.role)});
+  auto& ext = j["externals"] = nlohmann::json::array();
+  for (std::size_t k = 0; k < external_frames_.size(); ++k) {
+    const UavFrame& f = external_frames_[k];
+    if (f.uav != kBroadcast)  // it has been somewhere
+      ext.push_back({f.x, f.y, f.heading, f.phase == Phase::mission ? 1 : 0, k});
+  }
+  auto& targets = j["targets"] = nlohmann::json::array();
+  for (const TargetFrame& f : collector_->target_frames()) targets.push_back({f.x, f.y, f.value});
+  auto& obstacles = j["obstacles"] = nlohmann::json::array();
+  for (const ObstacleFrame& f : collector_->obstacle_frames()) obstacles.push_back({f.x, f.y});
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 void UavModel::on_commit(const OutputRecord& record) {
+  if (record.channel == kExternalFrameChannel) {
+    const UavFrame& f = record.as<UavFrame>();
+    const std::uint32_t k = f.uav - sc_.layout.uavs;
+    if (k < external_frames_.size()) external_frames_[k] = f;
+    return;
+  }
   if (record.channel == kFeedChannel) {  // to an external vehicle, live; a replay has none
     if (server_ && record.bytes.size() >= sizeof(FeedOutHeader)) {
       FeedOutHeader h;

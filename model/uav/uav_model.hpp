@@ -62,6 +62,10 @@ class UavModel final : public Model {
   std::vector<std::string> auxiliary_results() const override;
   void after_run(const RunStats& stats) override;
   void on_commit(const OutputRecord& record) override;
+  // Where every UAV, external vehicle, target and obstacle is, as committed: {"area", "mission",
+  // "base", "uavs": [[x, y, heading, phase, role], ...], "externals": [[x, y, heading, flying,
+  // slot], ...], "targets": [[x, y, value], ...], "obstacles": [[x, y], ...]}.
+  std::string live_state() const override;
   std::uint64_t finish() override;
   void interrupted(Time gvt) override;
   bool resumable() const override { return true; }
@@ -105,6 +109,7 @@ class UavModel final : public Model {
   // Declared last: destroyed first, so the twin's thread (which reads twin_stop_ and writes
   // twin_wall_seconds_) has ended before anything it uses goes.
   std::unique_ptr<ExternalInputs> inputs_;
+  std::vector<UavFrame> external_frames_;  // the latest committed, by slot (kExternalFrameChannel)
   std::unique_ptr<feed::FeedServer> server_;  // started by open_outputs()
   std::atomic<bool> twin_stop_{false};
   std::future<double> twin_;

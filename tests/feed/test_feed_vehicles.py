@@ -18,7 +18,9 @@ import sys
 import tempfile
 import time
 import tomllib
+import threading
 import unittest
+import urllib.request
 
 
 def parse_paths():
@@ -51,6 +53,32 @@ VEHICLES = [("scout-1", True), ("scout-2", False)]
 SAME_BYTES = ["metrics.json", "targets.csv", "uavs.csv", "utility.csv", "collisions.csv",
               "trajectory.bin"]
 LISTENING = re.compile(r"uavwarp: feed: listening on 127\.0\.0\.1:(\d+) for (\d+) vehicle\(s\)")
+SERVING = re.compile(r"uavwarp: live view at http://127\.0\.0\.1:(\d+)/")
+
+
+def wait_for_line(proc, pattern, what):
+    """The first match of pattern in proc's output, or None if it exits or LISTEN_TIMEOUT passes."""
+    deadline = time.monotonic() + LISTEN_TIMEOUT
+    while time.monotonic() < deadline:
+        m = pattern.search(proc.output())
+        if m or proc.popen.poll() is not None:
+            return m
+        time.sleep(0.05)
+    return None
+
+
+def poll_live(port, until):
+    """Every /api/live report of the run serving on port, twice a second, until `until` (a
+    Popen) exits or the server goes."""
+    reports = []
+    while until.poll() is None:
+        try:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/live", timeout=5) as r:
+                reports.append(json.load(r))
+        except OSError:
+            break  # the run ended and took its server with it
+        time.sleep(0.5)
+    return reports
 
 
 def read_json(path):
@@ -137,9 +165,17 @@ class FeedVehicles(unittest.TestCase):
         # Class cleanups run last first: nothing is left running when the directory goes.
         cls.addClassCleanup(run.kill_all)
         sim = run.start("uavwarp", [PATHS.uavwarp, "run", CONFIG, "--realtime", str(FACTOR),
-                                    "--feed", "127.0.0.1:0", "--out", cls.live, "--quiet"])
+                                    "--feed", "127.0.0.1:0", "--serve", "0", "--out", cls.live,
+                                    "--quiet"])
         # Port 0: the system picks a free port, so parallel tests never collide on one.
         port = run.wait_for_port(sim)
+        serving = wait_for_line(sim, SERVING, "the live view")
+        if serving is None:
+            run.fail("uavwarp did not say where its live view is")
+        cls.reports = []
+        watcher = threading.Thread(
+            target=lambda: cls.reports.extend(poll_live(int(serving.group(1)), sim.popen)))
+        watcher.start()
         cls.summaries = {}
         for name, share in VEHICLES:
             cls.summaries[name] = os.path.join(cls.tmp.name, f"{name}.json")
@@ -147,6 +183,7 @@ class FeedVehicles(unittest.TestCase):
                              "--factor", str(FACTOR), "--id", name, *(["--share"] if share else []),
                              "--summary", cls.summaries[name]])
         run.wait_all()
+        watcher.join()
         cls.processes = {p.name: p for p in run.processes}
         # Without the run's outputs no test could say anything useful.
         if sim.popen.returncode != 0:
@@ -194,6 +231,22 @@ class FeedVehicles(unittest.TestCase):
                 s = self.summary(name)
                 self.assertGreater(s["route_points"], 1, s)
                 self.assertIn("takeoff", s["clearances"], s)
+
+    def test_the_live_view_shows_the_vehicles_as_committed(self):
+        # --serve: reports while the run went on, GVT moving, the vehicles on the map once they
+        # had said where they are, and the lag of a paced run.
+        # (Before the first report the kernel's figures are null.)
+        running = [r for r in self.reports if r["status"] == "running" and r["kernel"]]
+        self.assertGreaterEqual(len(running), 5, [r["status"] for r in self.reports])
+        gvts = [r["kernel"]["gvt"] for r in running]
+        self.assertEqual(gvts, sorted(gvts))
+        self.assertGreater(gvts[-1], gvts[0])
+        last = running[-1]
+        self.assertEqual(len(last["model"]["uavs"]), VIRTUAL_UAVS)
+        self.assertEqual(sorted(e[4] for e in last["model"]["externals"]), list(range(SLOTS)))
+        self.assertEqual(last["kernel"]["realtime"], FACTOR)
+        self.assertIn("lag", last["kernel"])
+        self.assertGreaterEqual(len(last["history"]), len(running))
 
     def test_only_the_sharing_vehicle_broadcasts(self):
         self.assertGreater(self.summary("scout-1")["found_sent"], 0)
@@ -263,6 +316,34 @@ class FeedVehicles(unittest.TestCase):
 
     def test_replay_optimistic(self):
         self.assert_replay_matches("optimistic")
+
+
+
+
+class LiveViewOfAnOrdinaryRun(unittest.TestCase):
+    """--serve on a run that is not paced: the live view reports as the commit goes, whatever its
+    speed. large.toml to 1000 s runs for seconds on any machine (its MNT given: no twin first)."""
+
+    def test_reports_follow_the_commit(self):
+        with tempfile.TemporaryDirectory(prefix="uavwarp-live-") as tmp:
+            sim = Process("uavwarp", [PATHS.uavwarp, "run",
+                                      os.path.join(PATHS.source, "configs", "large.toml"),
+                                      "--set", "run.end_time=1000", "--set", "metrics.mnt=1.0",
+                                      "--mode", "lockstep", "--threads", "2", "--serve", "0",
+                                      "--quiet"], tmp)
+            try:
+                serving = wait_for_line(sim, SERVING, "the live view")
+                self.assertIsNotNone(serving, sim.describe())
+                reports = poll_live(int(serving.group(1)), sim.popen)
+                self.assertEqual(sim.popen.wait(timeout=RUN_TIMEOUT), 0, sim.describe())
+                running = [r for r in reports if r["status"] == "running" and r["kernel"]]
+                self.assertGreaterEqual(len(running), 2, sim.describe())
+            finally:
+                sim.kill()
+        self.assertLess(running[0]["kernel"]["gvt"], running[-1]["kernel"]["gvt"])
+        self.assertEqual(running[-1]["kernel"]["mode"], "lockstep")
+        self.assertEqual(running[-1]["kernel"]["lp_rollbacks"], [])  # nothing rolls back
+        self.assertEqual(len(running[-1]["model"]["uavs"]), 2000)
 
 
 if __name__ == "__main__":

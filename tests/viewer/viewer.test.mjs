@@ -432,3 +432,54 @@ describe('a run directory that changes while it is served', () => {
     }
   });
 });
+
+// `uavwarp run --serve 0`: the live view of a paced optimistic run, polled while it goes on.
+test('the live view follows a running run: GVT moves, UAVs are drawn, rollbacks per LP', async () => {
+  const p = spawn(BIN, ['run', path.join(SRC, 'configs/small.toml'), '--mode', 'optimistic', '--threads', '2',
+    '--lps', '4', '--set', 'kernel.window=0', '--set', 'run.end_time=1500', '--realtime', '250',
+    '--serve', '0', '--quiet'], { stdio: ['ignore', 'ignore', 'pipe'] });
+  let err = '';
+  const url = await new Promise((resolve, reject) => {
+    p.stderr.on('data', (d) => {
+      err += d;
+      const m = err.match(/live view at (http:\/\/127\.0\.0\.1:\d+\/)/);
+      if (m) resolve(m[1]);
+    });
+    p.on('exit', (code) => reject(new Error(`uavwarp run exited ${code} before serving: ${err}`)));
+  });
+  const exited = new Promise((resolve) => p.on('exit', resolve));
+  try {
+    const page = await browser.newPage({ viewport: { width: 1300, height: 850 } });
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(e.message));
+    await page.goto(url);
+    await page.waitForFunction(() => window.live?.reports >= 2 && window.live.report.model.uavs.some((u) => u[3] === 2),
+      null, { timeout: 60000 });
+    const first = await page.evaluate(() => window.live.report.kernel.gvt);
+    await page.waitForFunction((g) => window.live.report.kernel.gvt > g, first, { timeout: 30000 });
+    const r = await page.evaluate(() => window.live.report);
+    assert.equal(r.status, 'running');
+    assert.equal(r.model.uavs.length, 10); // small.toml's UAVs
+    assert.equal(r.kernel.lp_rollbacks.length, 4);
+    assert.ok(r.history.length >= 2, 'a history of reports');
+    assert.equal(r.kernel.realtime, 250);
+    assert.match(await page.textContent('#live-figures'), /GVT/);
+    // The map shows the airborne UAVs: blue pixels where the report puts them.
+    const painted = await page.evaluate(() => {
+      const c = document.getElementById('live-map');
+      return c.getContext('2d').getImageData(0, 0, c.width, c.height).data.some((v, i, d) =>
+        i % 4 === 0 && d[i] < 80 && d[i + 1] > 80 && d[i + 1] < 140 && d[i + 2] > 200);
+    });
+    assert.ok(painted, 'no UAV drawn on the live map');
+    await page.screenshot({ path: path.join(ARTIFACTS, 'live.png') });
+    // At the end the page says so, and the last report is the run's whole.
+    const code = await exited;
+    assert.equal(code, 0, err);
+    await page.waitForFunction(() => window.live.status !== 'running', null, { timeout: 30000 });
+    assert.match(await page.textContent('#live-status'), /complete|ended/);
+    assert.deepEqual(errors, []);
+    await page.close();
+  } finally {
+    p.kill('SIGINT');
+  }
+});

@@ -81,6 +81,10 @@ class Model {
   // Inputs from outside the run that the model takes (uavwarp/external.hpp: a live feed, or a
   // replay of one); run() takes them unless RunOptions::inputs names others. Null: none.
   virtual ExternalInputs* external_inputs() { return nullptr; }
+  // A live view's picture of the committed state, as a JSON object (the UAV model: where every
+  // UAV, target and obstacle is; "{}": nothing to show). Called from RunOptions::on_live, on the
+  // thread that delivers committed output, so it may read what on_commit wrote.
+  virtual std::string live_state() const { return "{}"; }
   // Called once after a successful run with the kernel's statistics (e.g. to write a summary).
   virtual void after_run(const RunStats& stats) { (void)stats; }
 

@@ -38,6 +38,17 @@ struct CommittedMessage {
   std::uint64_t digest = 0;
 };
 
+// What a live view shows of a run while it goes on (RunOptions::on_live).
+struct LiveReport {
+  double wall_seconds = 0;  // since the run started
+  Time gvt = 0;             // every record below it has been delivered (Model::on_commit)
+  std::uint64_t committed = 0, processed = 0;
+  double lag = 0, lag_max = 0;  // a paced run's (RunOptions::realtime), else 0
+  // Optimistic mode: each LP's rollbacks so far, as the commit has seen them; empty otherwise
+  // (nothing rolls back).
+  const std::vector<std::uint64_t>* lp_rollbacks = nullptr;
+};
+
 struct RunOptions {
   Mode mode = Mode::sequential;
   unsigned threads = 1;   // worker threads; 0 = all hardware threads
@@ -110,6 +121,10 @@ struct RunOptions {
   // long stops the run (another process stopped answering: stopped, swapping, a lost host);
   // 0 = never. A run of one process has no use for it (its rounds cannot stall that way).
   double watchdog_seconds = 60.0;
+  // A live view (`uavwarp run --serve`): called about twice a second on the thread that delivers
+  // committed output, right after it delivered every record below report.gvt, so that the
+  // model's committed state (Model::live_state) is that of report.gvt. Null: never.
+  std::function<void(const LiveReport&)> on_live;
   // Every committed message, in commit order (the key order), on the one thread that delivers
   // committed output: what check_determinism (check.hpp) compares between two runs. Empty = none.
   std::function<void(const CommittedMessage&)> on_committed_message;

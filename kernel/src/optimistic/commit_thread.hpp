@@ -44,7 +44,12 @@ class CommitThread {
         remote_final_(sources_ - locals_, false),
         remote_counts_(sources_ - locals_),
         progress_(sh.setup.options.progress && root_, "optimistic", sh.setup.run_end,
-                  sh.setup.pacer) {}
+                  sh.setup.pacer, root_ ? &sh.setup.options.on_live : nullptr) {
+    if (sh.setup.options.on_live) {
+      lp_rollbacks_.assign(sh.setup.lps, 0);
+      progress_.set_lp_rollbacks(&lp_rollbacks_);
+    }
+  }
 
   void run_until_workers_finish() {
     loop();
@@ -179,6 +184,10 @@ class CommitThread {
       for (auto& h : taken_) {
         merger_.add(w, h.records);
         rows_.insert(rows_.end(), h.rows.begin(), h.rows.end());
+        if (!lp_rollbacks_.empty())
+          for (const ProfileRow& r : h.rows)
+            if (r.lp >= 0 && static_cast<std::size_t>(r.lp) < lp_rollbacks_.size())
+              lp_rollbacks_[static_cast<std::size_t>(r.lp)] += r.delta.rollbacks;
       }
       {
         std::lock_guard lock(s.handoff_mu);
@@ -261,6 +270,7 @@ class CommitThread {
   std::uint64_t shipments_ = 0, watched_progress_ = ~std::uint64_t{0};
   std::chrono::steady_clock::time_point watched_since_;
   Progress progress_;
+  std::vector<std::uint64_t> lp_rollbacks_;  // for the live view, from the profile rows
 };
 
 }  // namespace uavwarp::detail::optimistic

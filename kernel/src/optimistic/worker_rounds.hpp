@@ -168,7 +168,7 @@ inline void Worker::fossil_collect(double g, std::uint64_t round) {
     else
       free_committed(lp, pool_);
     if (adaptive_chi_) adapt_checkpoint_interval(lp);
-    if (!setup_.options.profile_path.empty()) {
+    if (setup_.profile_rows) {
       const LpStats d{lp.stats.committed - lp.reported.committed,
                       lp.stats.processed - lp.reported.processed,
                       lp.stats.rolled_back - lp.reported.rolled_back,
@@ -181,7 +181,7 @@ inline void Worker::fossil_collect(double g, std::uint64_t round) {
       lp.reported = lp.stats;
     }
   }
-  if (!setup_.options.profile_path.empty())
+  if (setup_.profile_rows)
     h.rows.push_back(
         {round, wall, g, -1, profile_worker(), heap_.empty() ? kInf : heap_.top_time(), wsum});
   if (!h.records.order.empty() || !h.rows.empty()) {

@@ -37,6 +37,11 @@ void ExternalVehicleActor::on_event(Context& ctx, const Event& ev) {
     case kTickMsg:
       if (state.stopped) break;
       if (flying()) register_position(ctx);
+      if (state.link != Link::waiting)  // where it is, for a live view
+        ctx.emit(kExternalFrameChannel,
+                 UavFrame{uav_index(), flying() ? Phase::mission : Phase::landed, Role::none, 0, -1,
+                          -1, static_cast<float>(state.pos.x), static_cast<float>(state.pos.y),
+                          static_cast<float>(state.pos.z), state.heading});
       counted_send(ctx, state.sent, ctx.self(), sc_.dt(), Tick{});
       break;
     case kFeedHelloMsg:

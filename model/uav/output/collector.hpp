@@ -81,6 +81,14 @@ class Collector {
   std::vector<UavResult> uavs_;
   std::vector<TargetResult> targets_;
   std::vector<UavFrame> uav_frames_;
+
+ public:
+  // The latest committed frames (a live view's picture).
+  const std::vector<UavFrame>& uav_frames() const { return uav_frames_; }
+  const std::vector<TargetFrame>& target_frames() const { return target_frames_; }
+  const std::vector<ObstacleFrame>& obstacle_frames() const { return obstacle_frames_; }
+
+ private:
   std::vector<TargetFrame> target_frames_;
   std::vector<ObstacleFrame> obstacle_frames_;
   std::vector<CollisionRecord> pending_collisions_;

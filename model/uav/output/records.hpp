@@ -17,6 +17,7 @@ enum Channel : ChannelId {
   kTargetEventChannel,
   kObstacleFrameChannel,
   kCollisionChannel,
+  kExternalFrameChannel,  // an external vehicle's position (UavFrame, uav = its UAV index)
   kFeedChannel,  // to an external vehicle: FeedOutHeader, then its body (feed/feed_protocol.hpp)
 };
 
