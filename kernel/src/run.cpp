@@ -216,6 +216,7 @@ Progress::Progress(bool print, std::string_view mode, Time end, const Pacer* pac
       last_live_(start_) {}
 
 bool Progress::due() const {
+  if (!print_ && live_ == nullptr) return false;  // no clock read where nothing is reported
   const auto now = std::chrono::steady_clock::now();
   return (print_ && now - last_ >= std::chrono::seconds(1)) ||
          (live_ != nullptr && now - last_live_ >= std::chrono::milliseconds(500));
