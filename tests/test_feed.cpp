@@ -17,6 +17,7 @@
 
 #include "test_support.hpp"
 #include "test_uav_support.hpp"
+#include "uav/actors/abs.hpp"
 #include "uav/feed/feed_protocol.hpp"
 #include "uav/feed/feed_server.hpp"
 #include "uavwarp/string_literal.hpp"
@@ -320,6 +321,7 @@ TEST(FeedServer, HostileVehiclesNeitherStopTheRunNorChangeItsReplay) {
   const json& ext = metrics["external_vehicles"];
   EXPECT_EQ(ext["connected"], 2);
   EXPECT_EQ(ext["lost"], 2);
+  EXPECT_EQ(ext["failed_at_abs"], 2);  // the ABS was told, as of a failed UAV
   EXPECT_GE(ext["states"].get<int>(), 10);
 
   // The recording holds what entered the run, so its replay has the run's results.
@@ -391,6 +393,47 @@ TEST(FeedReplay, ABrokenRecordingIsRefusedNamingTheLine) {
                 .find(":1: field 'msg': 'bye' before hello"),
             std::string::npos);
   EXPECT_NE(refused(hello + "not json\n").find(":2: not a JSON object"), std::string::npos);
+}
+
+}  // namespace
+
+namespace {
+
+// The ABS handles a lost external vehicle as a failed UAV: it counts it, and a runway slot the
+// vehicle still holds is given back, unless the runway was promised to someone after it.
+TEST(FeedAbs, ALostVehicleIsAFailedUavAndItsSlotIsGivenBack) {
+  const Scenario sc = feed_scenario();
+  const std::uint32_t ext = sc.layout.external_uav_index(0);
+  auto takeoff_at = [](const Driver& d, std::size_t from) {
+    return d.engine().sent[from].delay;  // the clearance arrives one slice after the slot
+  };
+  {
+    AbsActor abs(sc);
+    abs.id_ = sc.layout.abs();
+    Driver d(abs, sc.layout.actors());
+    d.deliver(3.0, sc.layout.uav(0), TakeoffRequest{0, 0});         // slot 3, runway free from 13
+    d.deliver(4.0, sc.layout.external(0), TakeoffRequest{ext, 0});  // slot 13
+    d.deliver(5.0, sc.layout.external(0), VehicleLost{ext, 0});
+    EXPECT_EQ(abs.state.failed, 1u);
+    EXPECT_EQ(abs.state.slots_released, 1u);
+    const std::size_t m = d.mark();
+    d.deliver(6.0, sc.layout.uav(1), TakeoffRequest{1, 0});
+    EXPECT_DOUBLE_EQ(6.0 + takeoff_at(d, m), 14.0);  // the lost vehicle's slot, 13
+  }
+  {
+    AbsActor abs(sc);
+    abs.id_ = sc.layout.abs();
+    Driver d(abs, sc.layout.actors());
+    d.deliver(3.0, sc.layout.uav(0), TakeoffRequest{0, 0});         // slot 3
+    d.deliver(4.0, sc.layout.external(0), TakeoffRequest{ext, 0});  // slot 13
+    d.deliver(4.5, sc.layout.uav(1), TakeoffRequest{1, 0});         // slot 23: after it
+    d.deliver(5.0, sc.layout.external(0), VehicleLost{ext, 0});
+    EXPECT_EQ(abs.state.failed, 1u);
+    EXPECT_EQ(abs.state.slots_released, 0u);  // giving 13 back would let a slot overlap 23's
+    const std::size_t m = d.mark();
+    d.deliver(6.0, sc.layout.uav(2), TakeoffRequest{2, 0});
+    EXPECT_DOUBLE_EQ(6.0 + takeoff_at(d, m), 34.0);
+  }
 }
 
 }  // namespace

@@ -48,6 +48,10 @@ void count(ActorTotals& t, ActorId id, const ActorBase* actor) {
     t.external_sightings += s.external_sightings;
     t.external_heard += s.external_heard;
   }
+  if constexpr (std::is_same_v<A, AbsActor>) {
+    t.external_failed_at_abs += s.failed;
+    t.external_slots_released += s.slots_released;
+  }
   if constexpr (std::is_same_v<A, ExternalVehicleActor>) {
     t.external_connected += s.link != Link::waiting;  // a hello came
     t.external_lost += s.link == Link::lost;
@@ -379,6 +383,8 @@ void UavModel::compute_metrics() {
   m.external_slots = l.externals;
   m.external_vehicles = {{"connected", total.external_connected},
                          {"lost", total.external_lost},
+                         {"failed_at_abs", total.external_failed_at_abs},
+                         {"runway_slots_released", total.external_slots_released},
                          {"states", total.external_states},
                          {"radio_sent", total.external_radios},
                          {"reports", total.external_reports},

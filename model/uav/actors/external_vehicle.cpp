@@ -63,8 +63,10 @@ void ExternalVehicleActor::on_event(Context& ctx, const Event& ev) {
       if (flying()) radio(ctx, ev.as<FeedRadio>().payload);
       break;
     case kFeedLeaveMsg:
-      if (state.link == Link::connected || state.link == Link::waiting)
-        state.link = ev.as<FeedLeave>().lost != 0 ? Link::lost : Link::left;
+      if (state.link != Link::connected) break;
+      state.link = ev.as<FeedLeave>().lost != 0 ? Link::lost : Link::left;
+      // Lost, it is a failed UAV to the ABS (which gives back a runway slot it still holds).
+      if (state.link == Link::lost) ctx.send(sc_.layout.abs(), sc_.dt(), VehicleLost{uav_index()});
       break;
     case kSensorReportMsg:
       if (!flying()) break;

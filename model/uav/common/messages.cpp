@@ -44,6 +44,8 @@ std::string_view message_kind_name(MsgType type) {
       return "feed_leave";
     case kFeedRequestMsg:
       return "feed_request";
+    case kVehicleLostMsg:
+      return "vehicle_lost";
     default:
       return {};
   }

@@ -239,6 +239,7 @@ enum FeedMsgKind : MsgType {
   kFeedRadioMsg,
   kFeedLeaveMsg,
   kFeedRequestMsg,
+  kVehicleLostMsg,  // from an external vehicle's actor to the ABS
 };
 
 // A vehicle connected and took this slot.
@@ -286,6 +287,13 @@ struct FeedRequest {
 struct FeedLeave {
   static constexpr MsgType kType = kFeedLeaveMsg;
   std::uint32_t lost = 0;  // 0: bye, 1: lost
+  std::uint32_t unused = 0;
+};
+
+// An external vehicle was lost (its feed broke): the ABS handles it as a failed UAV.
+struct VehicleLost {
+  static constexpr MsgType kType = kVehicleLostMsg;
+  std::uint32_t uav = 0;
   std::uint32_t unused = 0;
 };
 

@@ -35,6 +35,8 @@ void ActorTotals::add(const ActorTotals& o) {
   knowledge_evicted += o.knowledge_evicted;
   external_sightings += o.external_sightings;
   external_heard += o.external_heard;
+  external_failed_at_abs += o.external_failed_at_abs;
+  external_slots_released += o.external_slots_released;
   external_connected += o.external_connected;
   external_lost += o.external_lost;
   external_states += o.external_states;

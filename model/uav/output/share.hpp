@@ -28,6 +28,7 @@ struct ActorTotals {
   // those that connected and were lost, and the states, radio messages, reports and deliveries
   // they had.
   std::uint64_t external_sightings = 0, external_heard = 0;
+  std::uint64_t external_failed_at_abs = 0, external_slots_released = 0;
   std::uint64_t external_connected = 0, external_lost = 0, external_states = 0, external_radios = 0,
                 external_reports = 0, external_deliveries = 0;
   // The Contract Net's counters (TeamCounters), summed over the UAVs.
