@@ -351,6 +351,15 @@ TEST(FeedConfig, BadFeedKeysAreRefusedNamingTheKey) {
             "");
   EXPECT_NE(refused({"feed.listen=\"127.0.0.1\"", "run.realtime=1.0"}).find("HOST:PORT"),
             std::string::npos);
+  // A port alone listens on loopback.
+  EXPECT_EQ(refused({"feed.listen=\"7600\"", "run.realtime=1.0"}), "");
+  EXPECT_EQ(refused({"feed.listen=\":7600\"", "run.realtime=1.0"}), "");
+  {
+    Config c = feed_config({"feed.listen=\"7600\"", "run.realtime=1.0"});
+    read_run_options(c);
+    c.require_string("model");
+    EXPECT_EQ(read_params(c).feed.host, "127.0.0.1");
+  }
   EXPECT_NE(refused({"feed.listen=\"127.0.0.1:99999\"", "run.realtime=1.0"}).find("port"),
             std::string::npos);
   EXPECT_NE(refused({"feed.listen=\"example.org:80\"", "run.realtime=1.0"}).find("IPv4"),

@@ -185,13 +185,17 @@ Params read_params(Config& c) {
     fail(c, "feed.replay", "a run either listens for vehicles (feed.listen) or replays them");
   if (f.enabled() && f.vehicles == 0) fail(c, "feed.vehicles", "a feed needs at least one slot");
   if (!f.listen.empty()) {
+    // "PORT" or ":PORT" alone listens on loopback.
     const std::size_t colon = f.listen.rfind(':');
-    if (colon == std::string::npos || colon == 0)
-      fail(c, "feed.listen",
-           "expected \"HOST:PORT\" (e.g. \"127.0.0.1:7600\"), got \"" + f.listen + "\"");
-    f.host = f.listen.substr(0, colon);
+    const bool port_only =
+        colon == std::string::npos && f.listen.find_first_not_of("0123456789") == std::string::npos;
+    if (colon == std::string::npos && !port_only)
+      fail(
+          c, "feed.listen",
+          "expected \"HOST:PORT\" or \"PORT\" (e.g. \"127.0.0.1:7600\"), got \"" + f.listen + "\"");
+    f.host = port_only || colon == 0 ? "127.0.0.1" : f.listen.substr(0, colon);
     if (f.host == "localhost") f.host = "127.0.0.1";
-    const std::string port = f.listen.substr(colon + 1);
+    const std::string port = port_only ? f.listen : f.listen.substr(colon + 1);
     char* end = nullptr;
     const long v = std::strtol(port.c_str(), &end, 10);
     if (port.empty() || *end != '\0' || v < 0 || v > 65535)
