@@ -615,10 +615,10 @@ LiveView::LiveView(int port) : impl_(std::make_unique<Impl>()) {
       std::lock_guard lock(im.mu);
       body.reserve(im.model.size() + im.kernel.size() + im.history.size() * 64 + 64);
       body += "{\"status\":\"" + im.status + "\",\"kernel\":" + im.kernel + ",\"history\":[";
-      char buf[128];
+      char buf[160];
       for (std::size_t i = 0; i < im.history.size(); ++i) {
         const auto& h = im.history[i];
-        std::snprintf(buf, sizeof buf, "%s[%.6g,%.10g,%.6g,%.0f]", i ? "," : "", h[0], h[1], h[2],
+        std::snprintf(buf, sizeof buf, "%s[%.17g,%.17g,%.17g,%.0f]", i ? "," : "", h[0], h[1], h[2],
                       h[3]);
         body += buf;
       }

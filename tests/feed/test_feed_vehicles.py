@@ -246,7 +246,12 @@ class FeedVehicles(unittest.TestCase):
         self.assertEqual(sorted(e[4] for e in last["model"]["externals"]), list(range(SLOTS)))
         self.assertEqual(last["kernel"]["realtime"], FACTOR)
         self.assertIn("lag", last["kernel"])
-        self.assertGreaterEqual(len(last["history"]), len(running))
+        # The history holds every report so far, this one last (a poll can see a report twice).
+        distinct = {r["kernel"]["wall_seconds"] for r in running}
+        self.assertGreaterEqual(len(last["history"]), len(distinct))
+        self.assertEqual(last["history"][-1][1], last["kernel"]["gvt"])
+        lengths = [len(r["history"]) for r in running]
+        self.assertEqual(lengths, sorted(lengths))
 
     def test_only_the_sharing_vehicle_broadcasts(self):
         self.assertGreater(self.summary("scout-1")["found_sent"], 0)
