@@ -43,7 +43,7 @@ struct Scenario {
   CellGrid sensor_grid, broker_grid;
   std::vector<Vec2> bases;
   std::vector<std::uint32_t> uav_base;
-  std::vector<std::vector<Vec2>> routes;  // global waypoints, the last one the UAV's base
+  std::vector<std::vector<Vec2>> routes;           // global waypoints, the last one the UAV's base
   std::vector<std::vector<Vec2>> external_routes;  // the same for each external vehicle slot
   std::vector<TargetSpec> targets;
   std::vector<TowerSpec> towers;
