@@ -31,7 +31,7 @@ RunOptions optimistic(unsigned t, unsigned k, std::uint64_t seed, Time end) {
 TEST(SafeHorizon, SafeEventsAreNeverRolledBackAtAnyLookahead) {
   const unsigned seeds = test_seeds(6);
   for (const Time la : {0.05, 0.5, 2.0, 100.0}) {
-    std::uint64_t safe = 0, processed = 0, rollbacks = 0;
+    std::uint64_t safe = 0, processed = 0, rollbacks = 0, early = 0;
     for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
       SCOPED_TRACE("lookahead " + std::to_string(la) + " seed " + std::to_string(seed));
       const auto p = phold_with_lookahead(la);
@@ -45,7 +45,9 @@ TEST(SafeHorizon, SafeEventsAreNeverRolledBackAtAnyLookahead) {
         EXPECT_EQ(s.safe_horizon_violations, 0u) << "T=" << t;
         EXPECT_EQ(s.gvt_violations, 0u) << "T=" << t;
         EXPECT_LE(s.events_safe, s.events_committed);
+        EXPECT_LE(s.events_committed_early, s.events_committed);
         safe += s.events_safe;
+        early += s.events_committed_early;
         processed += s.events_processed;
         if (t >= 2) rollbacks += s.rollbacks;
       }
@@ -58,11 +60,15 @@ TEST(SafeHorizon, SafeEventsAreNeverRolledBackAtAnyLookahead) {
       EXPECT_EQ(s.safe_horizon_violations, 0u);
       safe += s.events_safe;
       rollbacks += s.rollbacks;
+      early += s.events_committed_early;
     }
     EXPECT_GT(safe, 0u) << "lookahead " << la << ": no event ran below the horizon";
     EXPECT_LE(safe, processed);
     if (la < 1.0) {
       EXPECT_GT(rollbacks, 0u) << "lookahead " << la << ": nothing rolled back";
+      // Safe events that followed speculative ones in their LP committed those early, and the
+      // results above still matched sequential's.
+      EXPECT_GT(early, 0u) << "lookahead " << la << ": nothing was committed ahead of GVT";
     }
   }
 }

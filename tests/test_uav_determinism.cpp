@@ -112,7 +112,7 @@ TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
 #else
   const std::vector<const char*> splits = {"[1,1]", "[3,3]"};
 #endif
-  std::uint64_t rollbacks = 0;
+  std::uint64_t rollbacks = 0, early = 0;
   for (const char* cells : splits) {
     std::uint64_t split_fp = 0;
     for (const Exec& e : v.all_execs ? kExecs : kVariantExecs) {
@@ -136,9 +136,12 @@ TEST_P(UavDeterminism, SameResultsInEveryModeThreadCountLpCountAndSplit) {
             << what << ": " << f << " differs";
       }
       if (std::string(e.mode) == "optimistic" && e.threads > 1) rollbacks += r.stats.rollbacks;
+      early += r.stats.events_committed_early;
     }
   }
   EXPECT_GT(rollbacks, 0u) << "no optimistic run with two workers rolled back";
+  // Speculative events committed early, with their output records, by a safe event after them.
+  EXPECT_GT(early, 0u) << "no optimistic run committed ahead of GVT";
   // The scenario is not trivial: every component did its part.
   EXPECT_EQ(ref.metrics.uavs_landed, ref.metrics.uavs);
   EXPECT_GT(ref.metrics.targets_emptied, 0u);

@@ -39,7 +39,8 @@ template <class Archive>
 void stats_fields(Archive& ar, RunStats& s) {
   ar(s.events_committed, s.events_processed, s.events_rolled_back, s.rollbacks, s.primary_rollbacks,
      s.secondary_rollbacks, s.anti_messages, s.gvt_rounds, s.throttle_rounds, s.lp_migrations,
-     s.gvt_violations, s.events_coasted, s.events_safe, s.safe_horizon_violations, s.wall_seconds);
+     s.gvt_violations, s.events_coasted, s.events_safe, s.safe_horizon_violations,
+     s.events_committed_early, s.wall_seconds);
   std::uint64_t lps = s.per_lp.size();
   ar(lps);
   if constexpr (Archive::is_loading::value) s.per_lp.resize(lps);

@@ -170,6 +170,15 @@ class Fingerprint {
   std::vector<PerActor> per_actor_;
 };
 
+// A handler's first touch of its actor misses the cache whenever there are more actors than the
+// caches hold (PHOLD's 16,384, each its own allocation). The executors call this right after a
+// handler returns, with the next pending event, whose header line the pending set asked for when
+// it popped the one that ran: the next actor's line then arrives while this event is committed.
+// (Its second line and its fingerprint entry as well measured no faster.)
+inline void prefetch_actor(const Event& next, std::span<ActorBase* const> actors) noexcept {
+  __builtin_prefetch(actors[next.dst_]);
+}
+
 // Delivers committed records to the model (and the message log) in key order, and tells the
 // executor when an output has failed, so that the run stops.
 class CommitSink {

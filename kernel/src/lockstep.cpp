@@ -156,6 +156,7 @@ void LockstepWorker::process_window(Time window_end) {
     cur_actor_ = e->dst_;
     ctx_.bind(*actors[e->dst_], e->key_);
     actors[e->dst_]->on_event(ctx_, *e);
+    if (!heap_.near_empty()) prefetch_actor(*heap_.near_top_event(), actors);
     if (log) {
       const MessageLogRecord rec{e->digest_, e->dst_, e->type_};
       emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});

@@ -63,7 +63,7 @@ class ResultsReader {
 // The other counters every process adds to the run's totals.
 struct Totals {
   std::uint64_t primary_rollbacks, secondary_rollbacks, gvt_violations, events_coasted, events_safe,
-      safe_horizon_violations, throttle_rounds;
+      safe_horizon_violations, throttle_rounds, events_committed_early;
 };
 
 // Every process hands rank 0 its results; rank 0 combines them (the fingerprint in actor-id
@@ -100,7 +100,8 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
   Results out;
   out.put(mine);
   out.put(Totals{s.primary_rollbacks, s.secondary_rollbacks, s.gvt_violations, s.events_coasted,
-                 s.events_safe, s.safe_horizon_violations, s.throttle_rounds});
+                 s.events_safe, s.safe_horizon_violations, s.throttle_rounds,
+                 s.events_committed_early});
   for (const LpStats& l : s.per_lp) out.put(l);
   const auto words = cluster.sh.fp.words();
   out.put_bytes(std::as_bytes(words));
@@ -146,7 +147,8 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
   t.per_rank.clear();
   t.events_committed = t.events_processed = t.events_rolled_back = t.rollbacks = t.anti_messages =
       t.primary_rollbacks = t.secondary_rollbacks = t.gvt_violations = t.events_coasted =
-          t.events_safe = t.safe_horizon_violations = t.throttle_rounds = 0;
+          t.events_safe = t.safe_horizon_violations = t.throttle_rounds = t.events_committed_early =
+              0;
   for (LpStats& l : t.per_lp) l = {};
   t.rollback_causes.clear();
   std::vector<std::span<const std::byte>> fps, shares;
@@ -167,6 +169,7 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
     t.events_safe += x.events_safe;
     t.safe_horizon_violations += x.safe_horizon_violations;
     t.throttle_rounds += x.throttle_rounds;
+    t.events_committed_early += x.events_committed_early;
     for (LpStats& l : t.per_lp) add_lp_stats(l, in.get<LpStats>());
     fps.push_back(in.get_bytes());
     const auto causes = in.get<std::uint64_t>();

@@ -115,6 +115,7 @@ class PendingSet {
   Time near_top_time() const noexcept {
     return from_run() ? run_[head_].key.time : heap_.top_time();
   }
+  Event* near_top_event() const noexcept { return from_run() ? run_[head_].ev : heap_.top_event(); }
   Event* pop_near() noexcept {
     ++popped_;
     if (from_run()) {

@@ -412,6 +412,7 @@ std::string stats_json(const RunStats& s) {
   j["events_coasted"] = s.events_coasted;
   j["events_safe"] = s.events_safe;
   j["safe_horizon_violations"] = s.safe_horizon_violations;
+  j["events_committed_early"] = s.events_committed_early;
   j["efficiency"] = s.efficiency;
   j["wall_seconds"] = s.wall_seconds;
   j["committed_events_per_second"] = s.committed_events_per_second;

@@ -48,6 +48,7 @@ void add_counts(RunStats& t, const RunStats& p) {
   t.events_coasted += p.events_coasted;
   t.events_safe += p.events_safe;
   t.safe_horizon_violations += p.safe_horizon_violations;
+  t.events_committed_early += p.events_committed_early;
   if (t.per_lp.size() != p.per_lp.size()) {
     t.per_lp = p.per_lp;
   } else {

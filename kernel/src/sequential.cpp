@@ -94,6 +94,7 @@ class SequentialEngine final : public Engine {
       current_actor_ = e->dst_;
       ctx.bind(a, e->key_);
       a.on_event(ctx, *e);
+      if (!pending_.empty()) prefetch_actor(*pending_.top_event(), actors);
       if (setup_.message_log) {
         const MessageLogRecord rec{e->digest_, e->dst_, e->type_};
         sink_.deliver({e->key_,

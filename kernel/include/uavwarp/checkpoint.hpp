@@ -55,7 +55,7 @@ struct CheckpointHeader {
   Time end_time = 0;
 };
 
-inline constexpr std::uint32_t kCheckpointFormat = 1;
+inline constexpr std::uint32_t kCheckpointFormat = 2;
 
 // A checkpoint file that cannot be used: unreadable, truncated, corrupt (its checksum), of another
 // format or uavwarp version, model or configuration. what() names the file and the reason. The

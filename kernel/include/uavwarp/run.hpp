@@ -208,6 +208,9 @@ struct RunStats {
   std::uint64_t events_coasted = 0;
   std::uint64_t events_safe = 0;
   std::uint64_t safe_horizon_violations = 0;
+  // Optimistic mode: events committed before GVT passed them, because a later event of their LP
+  // ran below the safe horizon (which makes everything before it final).
+  std::uint64_t events_committed_early = 0;
   std::vector<double> idle_seconds;  // optimistic mode: per worker, time spent waiting
   unsigned ranks = 1;                // processes (RunOptions::interconnect)
   MpiProgress mpi_progress = MpiProgress::worker;  // when ranks > 1

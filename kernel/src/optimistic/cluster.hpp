@@ -138,6 +138,7 @@ class Cluster {
       s.events_safe += w->events_safe();
       s.safe_horizon_violations += w->safe_violations();
       s.events_coasted += w->events_coasted();
+      s.events_committed_early += w->events_committed_early();
       s.idle_seconds.push_back(w->idle_seconds());
       remote.messages_sent += w->remote_sent();
       remote.anti_messages_sent += w->remote_antis_sent();

@@ -285,6 +285,7 @@ class Worker final : public Engine {
   std::uint64_t events_safe() const { return events_safe_; }
   std::uint64_t safe_violations() const { return safe_violations_; }
   std::uint64_t events_coasted() const { return coasted_; }
+  std::uint64_t events_committed_early() const { return committed_early_; }
   std::uint64_t inputs_taken() const { return inputs_taken_; }
   double idle_seconds() const { return static_cast<double>(idle_ns_) * 1e-9; }
   std::uint64_t remote_sent() const { return remote_sent_; }
@@ -460,6 +461,7 @@ class Worker final : public Engine {
   // Execution and rollback (worker_execution.hpp).
   void process(Event* e);
   void commit_now(Lp& lp, Event* e);
+  void commit_final(Lp& lp);
   void take_eager_records(double g, RecordBatch& batch);
   void rollback(Lp& lp, Index first);
   void send_anti(Event* twin);
@@ -471,6 +473,7 @@ class Worker final : public Engine {
   std::int64_t memory_in_use() const;
   void fossil_collect(double g, std::uint64_t round);
   void commit(Lp& lp, double g, std::uint64_t round, RecordBatch& batch);
+  void release_committed(Lp& lp);
   Handoff take_spare();
   void give_away(Lp& lp, unsigned to);
   bool take_arrived_lp(std::uint64_t k);
@@ -554,6 +557,7 @@ class Worker final : public Engine {
   std::uint64_t inputs_taken_ = 0;  // external inputs taken at this worker's cuts
   std::uint64_t safe_violations_ = 0;
   std::uint64_t coasted_ = 0;
+  std::uint64_t committed_early_ = 0;  // by commit_final()
   // Across processes: records waiting for each global worker of the other processes (wire
   // format), the last message taken in, the table that matches anti-messages to positives from
   // other processes, and the traffic.

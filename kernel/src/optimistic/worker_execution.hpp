@@ -14,7 +14,11 @@ inline void Worker::process(Event* e) {
   high_water_ = std::max(high_water_, e->key_.time);
   ProcessedEntry pe{e, lp.sent.end(), lp.state_bytes.end(), lp.out.end(), 0, 0, 0, 0, false, false};
   cur_safe_ = e->key_.time < safe_ && safe_round_ >= lp.safe_from_round;
-  // Safe, and everything its LP ran before is committed: commit it as soon as it has run.
+  // A safe event makes everything its LP ran before it final: those entries order before it, so
+  // below the safe horizon too, and no straggler or anti-message can reach them. Commit them now,
+  // while GVT may still be below them (fossil collection would wait for it), and this one as soon
+  // as it has run. An LP with an error keeps to the ordinary path, which stops at the earliest.
+  if (cur_safe_ && lp.commit_idx != lp.processed.end() && !lp.error) commit_final(lp);
   const bool eager = cur_safe_ && lp.commit_idx == lp.processed.end();
   cur_eager_ = eager;
   const std::size_t eager_mark = eager_.order.size();
@@ -39,6 +43,7 @@ inline void Worker::process(Event* e) {
   cur_actor_ = e->dst_;
   ctx_.bind(a, e->key_);
   a.on_event(ctx_, *e);
+  if (!heap_.empty()) prefetch_actor(*heap_.top_event(), actors_);
   if (message_log_) {
     const MessageLogRecord rec{e->digest_, e->dst_, e->type_};
     emit(kMessageLogChannel, {reinterpret_cast<const std::byte*>(&rec), sizeof rec});
@@ -77,6 +82,14 @@ inline void Worker::commit_now(Lp& lp, Event* e) {
   lp.freed_key = e->key_;
   if (e->flags_ & Event::kTwinned) twins_.forget(e);
   pool_.release(e);
+}
+
+// Commits every entry of lp (a safe event is about to run in it, so none can roll back) and frees
+// them: their output joins the eagerly committed records, which go out once GVT passes them.
+inline void Worker::commit_final(Lp& lp) {
+  committed_early_ += lp.processed.end() - lp.commit_idx;
+  commit(lp, kInf, seen_round_, eager_);
+  release_committed(lp);
 }
 
 // Moves the eagerly committed records below g into a round's batch.

@@ -161,12 +161,7 @@ inline void Worker::fossil_collect(double g, std::uint64_t round) {
     if (round <= lp.collected_round) continue;  // done by the worker it came from
     lp.collected_round = round;
     commit(lp, g, round, h.records);
-    if (multi_)  // a committed positive from another process leaves the table as it is freed
-      free_committed(lp, pool_, true, [&](const Event* e) {
-        if (e->flags_ & Event::kTwinned) twins_.forget(e);
-      });
-    else
-      free_committed(lp, pool_);
+    release_committed(lp);
     if (adaptive_chi_) adapt_checkpoint_interval(lp);
     if (setup_.profile_rows) {
       const LpStats d{lp.stats.committed - lp.reported.committed,
@@ -200,6 +195,16 @@ inline void Worker::fossil_collect(double g, std::uint64_t round) {
   if (const auto m = sh_.balancer.current();
       m && m->from == id_ && round >= m->round && sh_.worker_of_lp[m->lp].load() == id_)
     give_away(*sh_.lp_store[m->lp], m->to);
+}
+
+// Frees what no rollback of lp can need any more (lp/fossil_collection.hpp).
+inline void Worker::release_committed(Lp& lp) {
+  if (multi_)  // a committed positive from another process leaves the table as it is freed
+    free_committed(lp, pool_, true, [&](const Event* e) {
+      if (e->flags_ & Event::kTwinned) twins_.forget(e);
+    });
+  else
+    free_committed(lp, pool_);
 }
 
 inline void Worker::commit(Lp& lp, double g, std::uint64_t round, RecordBatch& batch) {
