@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <limits>
 
+#include "uav/common/messages.hpp"
+
 namespace uavwarp::uav {
 namespace {
 
@@ -150,8 +152,9 @@ Params read_params(Config& c) {
   SensorParams& s = p.sensor;
   s.radar_range = c.get_double("sensor.radar_range", s.radar_range, 1.0, 1e12);
   read_cells(c, "sensor.cells", s.cells_x, s.cells_y);
-  s.max_contacts =
-      static_cast<std::uint32_t>(c.get_int("sensor.max_contacts", s.max_contacts, 1, 64));
+  // A report holds at most kMaxContacts: the bound is the array's, not a copy of its size.
+  s.max_contacts = static_cast<std::uint32_t>(
+      c.get_int("sensor.max_contacts", s.max_contacts, 1, static_cast<std::int64_t>(kMaxContacts)));
 
   BrokerParams& r = p.broker;
   r.radio_range = c.get_double("broker.radio_range", r.radio_range, 1.0, 1e12);
