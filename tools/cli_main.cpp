@@ -521,7 +521,7 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
                           {"lag_max", r.lag_max}};
       k["lp_rollbacks"] =
           r.lp_rollbacks != nullptr ? nlohmann::json(*r.lp_rollbacks) : nlohmann::json::array();
-      live->update(k.dump(), c.model->live_state());
+      live->update(k, c.model->live_state());
     };
   }
 
@@ -542,8 +542,9 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
     }
     uavwarp::RunStats stats = uavwarp::run(*c.model, c.options);
     stats.twin_wall_seconds = c.model->auxiliary_wall_seconds();
+    const std::string json = uavwarp::stats_json(stats);
     if (live) {  // the end, as the run's statistics say it
-      nlohmann::json k = nlohmann::json::parse(uavwarp::stats_json(stats));
+      nlohmann::json k = nlohmann::json::parse(json);
       k["gvt"] = stats.interrupted ? stats.gvt_reached : stats.end_time;
       k["committed"] = stats.events_committed;
       k["processed"] = stats.events_processed;
@@ -552,12 +553,11 @@ int execute(const Args& a, Checked& c, const ResumeFrom* from) {
       for (const auto& l : stats.per_lp) per.push_back(l.rollbacks);
       k["lp_rollbacks"] = per;
       k.erase("per_lp");
-      live->update(k.dump(), c.model->live_state());
+      live->update(k, c.model->live_state());
       live->finish(stats.interrupted ? "interrupted" : "complete");
     }
     if (!stats.interrupted) c.model->after_run(stats);  // (its summary is of a whole run)
     c.model->output_status().throw_if_failed();
-    const std::string json = uavwarp::stats_json(stats);
     for (auto& f : stats_files) f->commit(json);
     if (!a.quiet) print_summary(stats);
     if (stats.interrupted) {

@@ -653,15 +653,16 @@ int LiveView::port() const {
   return impl_->port;
 }
 
-void LiveView::update(const std::string& kernel, const std::string& model) {
-  const json k = json::parse(kernel, nullptr, false);
+void LiveView::update(const json& kernel, std::string model) {
+  std::string text = kernel.dump();
   Impl& im = *impl_;
   std::lock_guard lock(im.mu);
-  im.kernel = kernel;
-  im.model = model;
-  if (k.is_object() && im.history.size() < 100000)
-    im.history.push_back({k.value("wall_seconds", 0.0), k.value("gvt", 0.0), k.value("lag", 0.0),
-                          static_cast<double>(k.value("committed", std::uint64_t{0}))});
+  im.kernel = std::move(text);
+  im.model = std::move(model);
+  if (kernel.is_object() && im.history.size() < 100000)
+    im.history.push_back({kernel.value("wall_seconds", 0.0), kernel.value("gvt", 0.0),
+                          kernel.value("lag", 0.0),
+                          static_cast<double>(kernel.value("committed", std::uint64_t{0}))});
 }
 
 void LiveView::finish(const std::string& status) {

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -42,9 +43,9 @@ class LiveView {
   LiveView(const LiveView&) = delete;
   LiveView& operator=(const LiveView&) = delete;
   int port() const;
-  // From any thread: the kernel's figures (a JSON object's text, with "wall_seconds", "gvt",
-  // "lag" and "committed") and the model's state (a JSON object's text).
-  void update(const std::string& kernel, const std::string& model);
+  // From any thread: the kernel's figures (a JSON object with "wall_seconds", "gvt", "lag" and
+  // "committed") and the model's state (a JSON object's text).
+  void update(const nlohmann::json& kernel, std::string model);
   // The run is over ("complete", "interrupted", "failed"): the page stops asking.
   void finish(const std::string& status);
 
