@@ -244,6 +244,59 @@ TEST(PendingSet, RemoveIfKeepsHeapOrderForEveryResidue) {
   }
 }
 
+// A slice that arrives as a few ascending runs, as one slice's sends come in a time-stepped
+// model: the refill merges the runs (up to 64 of them; more are sorted). Every run count around
+// the merge's pairing (odd, even, one, the limit and past it), runs of one event included, a few
+// events at a second time among them, and events pushed below the threshold after the refill.
+TEST(PendingSet, RefillMergesAscendingRunsIntoKeyOrder) {
+  std::mt19937_64 g(7);
+  for (std::size_t runs : {1u, 2u, 3u, 4u, 5u, 7u, 8u, 31u, 63u, 64u, 65u, 66u, 200u}) {
+    for (std::size_t n : {runs, runs * 3 + 1, std::size_t{2000}}) {
+      EventPool pool;
+      PendingSet set(1.0);
+      Event* first = pool.allocate(0);
+      first->key_ = {0.0, 0, 0, 0};
+      set.push(first);  // the threshold is now 1: what follows goes to the far list
+      std::vector<EventKey> keys;
+      for (std::size_t i = 0; i < n; ++i)
+        keys.push_back({i % 50 == 49 ? 5.5 : 5.0, static_cast<std::uint32_t>(g() % 2),
+                        static_cast<ActorId>(g() % 1000), i + 1});
+      std::sort(keys.begin(), keys.end());
+      // Deal the sorted keys to `runs` runs, each keeping their order, every run non-empty.
+      std::vector<std::vector<EventKey>> dealt(runs);
+      for (std::size_t i = 0; i < n; ++i) dealt[i < runs ? i : g() % runs].push_back(keys[i]);
+      for (auto& r : dealt) std::sort(r.begin(), r.end());
+      std::vector<Event*> all{first};
+      for (const auto& r : dealt)
+        for (const EventKey& k : r) {
+          Event* e = pool.allocate(0);
+          e->key_ = k;
+          set.push(e);
+          all.push_back(e);
+        }
+      ASSERT_EQ(set.pop(), first);
+      const std::uint64_t sorted_before = set.sorted_refills();
+      std::vector<EventKey> got;
+      got.push_back(set.pop()->key_);  // the refill
+      if (n > 1) {                     // (a single event is one distinct time: the heap takes it)
+        EXPECT_EQ(set.sorted_refills(), sorted_before + 1) << runs << " runs, " << n << " events";
+      }
+      // Two pushed after the refill, below its threshold: the heap holds them, pop interleaves.
+      for (const Time t : {5.0, 5.25}) {
+        Event* e = pool.allocate(0);
+        e->key_ = {t, 1, 999, n + 10 + got.size()};
+        set.push(e);
+        all.push_back(e);
+        keys.push_back(e->key_);
+      }
+      std::sort(keys.begin(), keys.end());
+      while (!set.empty()) got.push_back(set.pop()->key_);
+      EXPECT_EQ(got, keys) << runs << " runs, " << n << " events";
+      for (Event* e : all) pool.release(e);
+    }
+  }
+}
+
 // A simulation's own traffic: pushes relative to the last popped time, as executors make them.
 // Time-stepped (every delay a whole slice: the sorted run), continuous (exponential delays: the
 // heap), zero-delay sends, stragglers below the current time (optimistic rollbacks) and removals,

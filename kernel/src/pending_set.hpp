@@ -11,7 +11,12 @@
 // The near tier is ordered one of two ways, chosen at each refill from the times it moves:
 // - mostly equal times (the UAV scenarios: every UAV ticks at the same instant): a sorted run of
 //   full keys, popped from the front. In a heap, equal times are decided by the events' keys in
-//   their (cold) headers at every level; here each header is read once, in the refill.
+//   their (cold) headers at every level; here each header is read once, in the refill, asked
+//   for a few ahead. The run is sorted by merging the ascending runs it arrives in: an actor
+//   sends in the order it runs, so one slice's sends come nearly in the next slice's order
+//   (large.toml: 3 runs per refill of 7,000 events sequentially, 6 per worker at 2 threads,
+//   where std::sort cost 2.7% and 4.8% of the samples). Keys kept in the far list instead of
+//   read from the headers were no faster there, and twice the far list's bytes cost PHOLD 2-3%.
 // - mostly distinct times (PHOLD): the EventHeap, built in O(n); it decides on the inline time
 //   alone (sorting them cost PHOLD's lock-step 20% of its samples).
 // Events pushed below the threshold after a refill (stragglers, rollbacks, zero-delay sends) go
@@ -206,9 +211,15 @@ class PendingSet {
     // Far events arrive in no particular order, so equal neighbours mean few distinct times.
     if (ties * 4 > moving_.size()) {
       ++sorted_refills_;
-      for (const Entry& x : moving_) run_.push_back({x.ev->key_, x.ev});
-      std::sort(run_.begin(), run_.end(),
-                [](const Keyed& a, const Keyed& b) { return a.key < b.key; });
+      // The headers are cold (written a slice ago): ask for them a few ahead.
+      constexpr std::size_t kAhead = 16;
+      const std::size_t n = moving_.size();
+      for (std::size_t i = 0; i < std::min(n, kAhead); ++i) __builtin_prefetch(moving_[i].ev);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (i + kAhead < n) __builtin_prefetch(moving_[i + kAhead].ev);
+        run_.push_back({moving_[i].ev->key_, moving_[i].ev});
+      }
+      sort_run();
       __builtin_prefetch(run_[0].ev);
     } else {
       for (const Entry& x : moving_) heap_.append_unordered(x);
@@ -221,6 +232,46 @@ class PendingSet {
     if (popped_ >= kJudgeAfter) {
       if (width_ > 0 && scanned_ > 8 * popped_) width_ *= 2;
       scanned_ = popped_ = 0;
+    }
+  }
+
+  // Sorts run_ by merging its ascending runs pairwise, through merged_ (kept for its capacity);
+  // with more runs than kMergeRuns (the order carries little), std::sort.
+  void sort_run() noexcept {
+    static constexpr std::size_t kMergeRuns = 64;
+    const std::size_t n = run_.size();
+    starts_.clear();
+    starts_.push_back(0);
+    for (std::size_t i = 1; i < n; ++i)
+      if (run_[i].key < run_[i - 1].key) {
+        if (starts_.size() == kMergeRuns) {
+          std::sort(run_.begin(), run_.end(),
+                    [](const Keyed& a, const Keyed& b) { return a.key < b.key; });
+          return;
+        }
+        starts_.push_back(i);
+      }
+    starts_.push_back(n);
+    if (merged_.size() < n) merged_.resize(n);
+    const auto by_key = [](const Keyed& a, const Keyed& b) { return a.key < b.key; };
+    while (starts_.size() > 2) {  // runs [starts_[k], starts_[k + 1]), then n
+      const Keyed* in = run_.data();
+      Keyed* out = merged_.data();
+      std::size_t kept = 0;
+      std::size_t k = 0;
+      for (; k + 2 < starts_.size(); k += 2) {
+        std::merge(in + starts_[k], in + starts_[k + 1], in + starts_[k + 1], in + starts_[k + 2],
+                   out + starts_[k], by_key);
+        starts_[kept++] = starts_[k];
+      }
+      if (k + 1 < starts_.size()) {  // an odd run left over
+        std::copy(in + starts_[k], in + starts_[k + 1], out + starts_[k]);
+        starts_[kept++] = starts_[k];
+      }
+      starts_[kept++] = n;
+      starts_.resize(kept);
+      std::swap(run_, merged_);  // merged_ may have been the longer: run_ keeps the first n
+      run_.resize(n);
     }
   }
 
@@ -237,7 +288,9 @@ class PendingSet {
   std::size_t head_ = 0;
   EventHeap heap_;
   std::vector<Entry> far_;
-  std::vector<Entry> moving_;  // the refill's scratch, kept for its capacity
+  std::vector<Entry> moving_;        // the refill's scratch, kept for its capacity
+  std::vector<Keyed> merged_;        // sort_run()'s other buffer, kept for its capacity
+  std::vector<std::size_t> starts_;  // sort_run()'s runs
   Time far_min_ = kInf;
   Time threshold_ = -kInf;
   Time width_;

@@ -8,7 +8,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <memory>
+#include <new>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "executor.hpp"
@@ -38,16 +41,43 @@ inline void write_record(std::byte* at, const RecordHeader& h, const std::byte* 
   if (h.len) std::memcpy(at + sizeof h, data, h.len);
 }
 
-inline void append_record(std::vector<std::byte>& buf, const RecordHeader& h,
-                          const std::byte* data) {
+// Bytes that grow without being zeroed first: append_record() writes every byte it adds, and a
+// std::vector<std::byte>'s resize() zero-filled each record before it was written (an
+// out-of-line call and a memset per record, 1% of optimistic T=1 on large.toml, where four in
+// ten events emit one).
+template <class T>
+struct UninitializedAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitializedAllocator<U>;
+  };
+  UninitializedAllocator() = default;
+  template <class U>
+  UninitializedAllocator(const UninitializedAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;  // default-initialised: left as it is
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+using RecordBytes = std::vector<std::byte, UninitializedAllocator<std::byte>>;
+
+inline void append_record(RecordBytes& buf, const RecordHeader& h, const std::byte* data) {
   const std::size_t at = buf.size();
-  buf.resize(at + record_span(h.len));  // zero padding: batches leave the process
-  write_record(buf.data() + at, h, data);
+  const std::size_t span = record_span(h.len);
+  buf.resize(at + span);
+  std::byte* p = buf.data() + at;
+  write_record(p, h, data);
+  // Zero padding: batches leave the process, and the same run ships the same bytes.
+  std::memset(p + sizeof h + h.len, 0, span - sizeof h - h.len);
 }
 
 // A run of records in key order.
 struct RecordBatch {
-  std::vector<std::byte> data;
+  RecordBytes data;
   std::vector<std::uint64_t> order;  // offsets into data, sorted by key
   void clear() {
     data.clear();

@@ -180,11 +180,14 @@ inline void Worker::fossil_collect(double g, std::uint64_t round) {
     h.rows.push_back(
         {round, wall, g, -1, profile_worker(), heap_.empty() ? kInf : heap_.top_time(), wsum});
   if (!h.records.order.empty() || !h.rows.empty()) {
-    std::stable_sort(
-        h.records.order.begin(), h.records.order.end(), [&](std::uint64_t a, std::uint64_t b) {
-          return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <
-                 reinterpret_cast<const RecordHeader*>(h.records.data.data() + b)->key;
-        });
+    const auto by_key = [&](std::uint64_t a, std::uint64_t b) {
+      return reinterpret_cast<const RecordHeader*>(h.records.data.data() + a)->key <
+             reinterpret_cast<const RecordHeader*>(h.records.data.data() + b)->key;
+    };
+    // Usually in order already: safe events commit as they run, in key order (the merge sort cost
+    // 1% of optimistic T=1 on large.toml when it ran anyway).
+    if (!std::is_sorted(h.records.order.begin(), h.records.order.end(), by_key))
+      std::stable_sort(h.records.order.begin(), h.records.order.end(), by_key);
     std::lock_guard lock(slot_.handoff_mu);
     slot_.handoffs.push_back(std::move(h));
   } else {
