@@ -94,10 +94,13 @@ inline void Worker::commit_final(Lp& lp) {
 
 // Moves the eagerly committed records below g into a round's batch.
 inline void Worker::take_eager_records(double g, RecordBatch& batch) {
-  if (eager_.order.empty()) return;
-  bool all = batch.order.empty();
-  for (std::size_t i = 0; all && i < eager_.order.size(); ++i) all = eager_.header(i).key.time < g;
-  if (all) {  // the usual case: GVT has passed all of them
+  std::size_t below = 0;
+  for (std::size_t i = 0; i < eager_.order.size(); ++i) below += eager_.header(i).key.time < g;
+  // A round that finds GVT where it was (the slice still running somewhere) takes none: the
+  // records wait where they are. (Copied to eager_rest_ and back at every such round, as before,
+  // they cost 2% of optimistic T=1's instructions on large.toml, 4.6 rounds per slice there.)
+  if (below == 0) return;
+  if (below == eager_.order.size() && batch.order.empty()) {  // GVT has passed all of them
     std::swap(eager_, batch);
     eager_.clear();
     return;
