@@ -70,9 +70,11 @@ inline void append_record(RecordBytes& buf, const RecordHeader& h, const std::by
   const std::size_t span = record_span(h.len);
   buf.resize(at + span);
   std::byte* p = buf.data() + at;
+  // Zero padding (batches leave the process, and the same run ships the same bytes): any padding
+  // lies in the record's last word, zeroed first with one store; what is written next covers the
+  // rest of it.
+  std::memset(p + span - 8, 0, 8);
   write_record(p, h, data);
-  // Zero padding: batches leave the process, and the same run ships the same bytes.
-  std::memset(p + sizeof h + h.len, 0, span - sizeof h - h.len);
 }
 
 // A run of records in key order.
