@@ -248,6 +248,7 @@ TEST(PendingSet, RemoveIfKeepsHeapOrderForEveryResidue) {
 // model: the refill merges the runs (up to 64 of them; more are sorted). Every run count around
 // the merge's pairing (odd, even, one, the limit and past it), runs of one event included, a few
 // events at a second time among them, and events pushed below the threshold after the refill.
+// With as many events as runs, the dealt runs join into one ascending list: the sorted case.
 TEST(PendingSet, RefillMergesAscendingRunsIntoKeyOrder) {
   std::mt19937_64 g(7);
   for (std::size_t runs : {1u, 2u, 3u, 4u, 5u, 7u, 8u, 31u, 63u, 64u, 65u, 66u, 200u}) {

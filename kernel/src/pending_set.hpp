@@ -16,7 +16,7 @@
 //   sends in the order it runs, so one slice's sends come nearly in the next slice's order
 //   (large.toml: 3 runs per refill of 7,000 events sequentially, 6 per worker at 2 threads,
 //   where std::sort cost 2.7% and 4.8% of the samples). Keys kept in the far list instead of
-//   read from the headers were no faster there, and twice the far list's bytes cost PHOLD 2-3%.
+//   read from the headers were no faster there, and twice the far list's bytes cost PHOLD 1-3%.
 // - mostly distinct times (PHOLD): the EventHeap, built in O(n); it decides on the inline time
 //   alone (sorting them cost PHOLD's lock-step 20% of its samples).
 // Events pushed below the threshold after a refill (stragglers, rollbacks, zero-delay sends) go

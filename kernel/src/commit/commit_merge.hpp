@@ -43,8 +43,8 @@ inline void write_record(std::byte* at, const RecordHeader& h, const std::byte* 
 
 // Bytes that grow without being zeroed first: append_record() writes every byte it adds, and a
 // std::vector<std::byte>'s resize() zero-filled each record before it was written (an
-// out-of-line call and a memset per record, 1% of optimistic T=1 on large.toml, where four in
-// ten events emit one).
+// out-of-line call and a memset per record: 0.7% of optimistic T=1's instructions on large.toml,
+// where every UAV tick emits a frame).
 template <class T>
 struct UninitializedAllocator : std::allocator<T> {
   template <class U>
