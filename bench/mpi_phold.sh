@@ -5,7 +5,8 @@
 # repetitions interleaved (this machine's speed drifts). Kernel wall time from stats.json.
 #   bench/mpi_phold.sh [UAVWARP] [REPS] [CONFIG] [RxT ...] [-- run options, e.g. --set K=V]
 #   (default RxT: 2x1; RxTp: the same with a progress thread per process,
-#   kernel.mpi_progress = "thread"; any config, e.g. configs/large.toml -- --set run.end_time=2000)
+#   kernel.mpi_progress = "thread"; RxTs, RxTps: LPs kept on their process,
+#   kernel.rank_balance_every = 0; any config, e.g. configs/large.toml -- --set run.end_time=2000)
 # Prints one row per configuration: median wall seconds, committed events/s, efficiency,
 # x sequential (median of per-repetition ratios), bytes sent between processes per committed event.
 set -euo pipefail
@@ -36,10 +37,11 @@ for rep in $(seq "$reps"); do
   run_one 1x1 "$rep" "$bin" run "$config" --mode optimistic --threads 1
   run_one 1x2 "$rep" "$bin" run "$config" --mode optimistic --threads 2
   for l in "${layouts[@]}"; do
-    r=${l%x*} t=${l#*x} progress=worker
+    r=${l%x*} t=${l#*x} progress=worker balance=auto
+    if [ "${t%s}" != "$t" ]; then t=${t%s} balance=0; fi
     if [ "${t%p}" != "$t" ]; then t=${t%p} progress=thread; fi
     run_one "$l" "$rep" "${mpi[@]}" -np "$r" "$bin" run "$config" --mode optimistic --threads "$t" \
-      --set "kernel.mpi_progress=\"$progress\""
+      --set "kernel.mpi_progress=\"$progress\"" --set "kernel.rank_balance_every=$balance"
   done
 done
 
@@ -50,10 +52,10 @@ def load(label, rep):
     return json.load(open(f"{work}/{label}.{rep}.json"))
 seq = [load("seq", r) for r in range(1, reps + 1)]
 fps = {s["fingerprint"] for s in seq}
-print(f"{'layout':>8} {'wall_s':>8} {'Mev/s':>7} {'eff':>6} {'x_seq':>6} {'bytes/ev':>8}")
+print(f"{'layout':>8} {'wall_s':>8} {'Mev/s':>7} {'eff':>6} {'x_seq':>6} {'bytes/ev':>8} {'moves':>5}")
 w = statistics.median(s["wall_seconds"] for s in seq)
 print(f"{'seq':>8} {w:8.3f} {statistics.median(s['committed_events_per_second'] for s in seq)/1e6:7.2f} "
-      f"{1.0:6.3f} {1.0:6.3f} {0:8.1f}")
+      f"{1.0:6.3f} {1.0:6.3f} {0:8.1f} {0:5d}")
 for label in labels:
     runs = [load(label, r) for r in range(1, reps + 1)]
     fps |= {s["fingerprint"] for s in runs}
@@ -61,7 +63,8 @@ for label in labels:
     sent = [sum(p["bytes_sent"] for p in s.get("per_rank", [])) / s["events_committed"] for s in runs]
     print(f"{label:>8} {statistics.median(s['wall_seconds'] for s in runs):8.3f} "
           f"{statistics.median(s['committed_events_per_second'] for s in runs)/1e6:7.2f} "
-          f"{statistics.median(s['efficiency'] for s in runs):6.3f} {ratio:6.3f} {statistics.median(sent):8.1f}")
+          f"{statistics.median(s['efficiency'] for s in runs):6.3f} {ratio:6.3f} {statistics.median(sent):8.1f} "
+          f"{statistics.median(s.get('rank_lp_moves', 0) for s in runs):5.0f}")
 print("fingerprints:", ", ".join(sorted(fps)), "(identical)" if len(fps) == 1 else "DIFFER")
 sys.exit(0 if len(fps) == 1 else 1)
 PY

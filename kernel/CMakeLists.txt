@@ -11,6 +11,7 @@ add_library(uavwarp_kernel
   src/lockstep.cpp
   src/optimistic.cpp
   src/segmented.cpp
+  src/rank_balance.cpp
   src/checkpoint.cpp
   src/external.cpp
   src/comm/launch.cpp

@@ -331,13 +331,14 @@ TEST(ConfigTest, RunOptionsDefaults) {
   EXPECT_EQ(o.memory_mb, 0.0);
   EXPECT_EQ(o.gvt_interval, 1024u);
   EXPECT_TRUE(o.balance);
+  EXPECT_EQ(o.rank_balance_every, uavwarp::RunOptions::kAutoRankBalance);
   const std::string l = c.listing();
   for (const char* line :
        {"end_time = 100.0  # default", "seed = 1  # default", "mode = \"sequential\"  # default",
         "threads = 1  # default", "lps = 0  # default", "partition = \"block\"  # default",
         "checkpoint_interval = 1  # default", "window = \"auto\"  # default",
-        "memory_mb = 0.0  # default", "gvt_interval = 1024  # default",
-        "balance = true  # default"})
+        "memory_mb = 0.0  # default", "gvt_interval = 1024  # default", "balance = true  # default",
+        "rank_balance_every = \"auto\"  # default"})
     EXPECT_NE(l.find(line), std::string::npos) << line << "\n" << l;
   EXPECT_NE(l.find("[run]\nend_time"), std::string::npos) << l;
   EXPECT_NE(l.find("[kernel]\nmode"), std::string::npos) << l;
@@ -350,11 +351,11 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
       "[kernel]\nmode = \"optimistic\"\nthreads = 4\nlps = 16\npartition = \"round-robin\"\n"
       "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
       "gvt_interval = 100\nbalance = false\nsafe_horizon = false\nwatchdog_seconds = 5\n"
-      "mpi_progress = \"thread\"\n"
+      "mpi_progress = \"thread\"\nrank_balance_every = 12.5\n"
       "[kernel.tuning]\nburst = 3\nbatch = 7\nflush_every = 99\nhint_every = 64\n"
       "ring_slots = 16\nspin = 10\nbarrier_spin = 20\nlead_decrease = 0.75\n"
       "lead_increase = 0.5\nlead_min = 0.5\nlead_max = 8\nbalance_rounds = 32\n"
-      "balance_threshold = 0.2\n"
+      "balance_threshold = 0.2\nrank_balance_gain = 0.05\nrank_forced_moves = 2\n"
       "[checkpoint]\nevery = 250\n");
   const uavwarp::RunOptions o = uavwarp::read_run_options(c);
   const uavwarp::Tuning& t = o.tuning;
@@ -371,6 +372,9 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_EQ(t.lead_max, 8.0);
   EXPECT_EQ(t.balance_rounds, 32u);
   EXPECT_EQ(t.balance_threshold, 0.2);
+  EXPECT_EQ(t.rank_balance_gain, 0.05);
+  EXPECT_EQ(t.rank_forced_moves, 2u);
+  EXPECT_EQ(o.rank_balance_every, 12.5);
   EXPECT_EQ(o.end_time, 20.0);
   EXPECT_EQ(o.seed, 7u);
   EXPECT_EQ(o.realtime, 12.5);

@@ -1321,3 +1321,47 @@ TEST(RunStop, EveryModeStopsWhenAskedAndOnlyThen) {
 }
 
 }  // namespace uwtest
+
+// Where LPs go between processes (rank_balance.cpp): each process's share of the events in
+// proportion to its speed, blocks of at least min_lps, no move that gains too little.
+TEST(RankBalance, BlocksFollowTheSpeeds) {
+  using uavwarp::LpId;
+  using uavwarp::detail::balanced_blocks;
+  const std::vector<std::uint64_t> even(8, 100);  // 8 LPs of 100 events each
+  // Two processes of 4 LPs; the first took twice as long: it gets a third of the events.
+  EXPECT_EQ(
+      balanced_blocks(std::vector<LpId>{0, 4, 8}, std::vector<double>{2.0, 1.0}, even, 1, 0.03),
+      (std::vector<LpId>{0, 3, 8}));
+  // Equally fast: nothing moves.
+  EXPECT_EQ(
+      balanced_blocks(std::vector<LpId>{0, 4, 8}, std::vector<double>{1.0, 1.0}, even, 1, 0.03),
+      (std::vector<LpId>{0, 4, 8}));
+  // A move that gains less than asked is not made: 5 LPs against 3 on equal speeds would save
+  // 20% of the slower one's time, which a gain of 0.25 refuses and 0.1 takes.
+  EXPECT_EQ(
+      balanced_blocks(std::vector<LpId>{0, 5, 8}, std::vector<double>{5.0, 3.0}, even, 1, 0.25),
+      (std::vector<LpId>{0, 5, 8}));
+  EXPECT_EQ(
+      balanced_blocks(std::vector<LpId>{0, 5, 8}, std::vector<double>{5.0, 3.0}, even, 1, 0.1),
+      (std::vector<LpId>{0, 4, 8}));
+  // Each block keeps min_lps (a process's workers each need an LP), however slow it is.
+  EXPECT_EQ(
+      balanced_blocks(std::vector<LpId>{0, 4, 8}, std::vector<double>{100.0, 1.0}, even, 2, 0.03),
+      (std::vector<LpId>{0, 2, 8}));
+  // Three processes, uneven LPs: the bounds fall where the prefix of events meets each target.
+  const std::vector<std::uint64_t> uneven{400, 100, 100, 100, 100, 100, 100, 400};
+  // Process 2 (LPs 4-7, 700 events) took 4 s, the others (LP 0, 400; LPs 1-3, 300) 1 s: speeds
+  // 400, 300 and 175 events/s, all would take 1400 / 875 = 1.6 s with 640, 480 and 280 events;
+  // the prefixes nearest 640 and 1120 end at LPs 3 and 7.
+  EXPECT_EQ(balanced_blocks(std::vector<LpId>{0, 1, 4, 8}, std::vector<double>{1.0, 1.0, 4.0},
+                            uneven, 1, 0.03),
+            (std::vector<LpId>{0, 3, 7, 8}));
+  // The slowest process holds a single LP it cannot give away: no bounds would help it.
+  EXPECT_EQ(balanced_blocks(std::vector<LpId>{0, 1, 7, 8}, std::vector<double>{4.0, 1.0, 1.0},
+                            uneven, 1, 0.03),
+            (std::vector<LpId>{0, 1, 7, 8}));
+  // No speed to go by (a process committed nothing, or was never busy): nothing moves.
+  EXPECT_EQ(
+      balanced_blocks(std::vector<LpId>{0, 4, 8}, std::vector<double>{0.0, 1.0}, even, 1, 0.03),
+      (std::vector<LpId>{0, 4, 8}));
+}

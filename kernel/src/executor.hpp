@@ -47,6 +47,11 @@ struct SegmentOut {
   // Across processes, at rank 0: every actor's state, gathered from the process that runs it
   // (empty in a run of one process, whose actors are all at hand).
   std::vector<Checkpoint::ActorState> actors;
+  // Across processes: whether rank 0 is to gather every process's pending events and actors'
+  // states (a checkpoint), and whether it did (an interrupt's cut gathers too). Otherwise each
+  // process keeps its own pending events, and rank 0 has every fingerprint word.
+  bool gather = true;
+  bool gathered = false;
 };
 
 struct Setup {
@@ -57,16 +62,24 @@ struct Setup {
   unsigned lps = 1;
   std::vector<LpId> lp_of;  // actor -> LP
   bool message_log = false;
-  // Across processes: this one's rank of `ranks`, each running `threads` workers. LP l belongs to
-  // the global worker l * ranks * threads / lps (contiguous blocks, process by process).
+  // Across processes: this one's rank of `ranks`, each running `threads` workers. The LPs go in
+  // contiguous blocks, process by process (rank_first[r] is rank r's first LP), and within a
+  // process in blocks to its workers. The blocks start even (LP l on global worker
+  // l * ranks * threads / lps) and move at segment ends when LPs move between processes
+  // (RunOptions::rank_balance_every, rank_balance.cpp).
   Interconnect* ic = nullptr;
   unsigned rank = 0;
   unsigned ranks = 1;
-  unsigned global_worker_of_lp(LpId l) const {
-    return static_cast<unsigned>(std::uint64_t{l} * ranks * threads / lps);
-  }
-  unsigned rank_of_lp(LpId l) const { return global_worker_of_lp(l) / threads; }
+  std::vector<LpId> rank_first{};     // ranks + 1 bounds
+  std::vector<unsigned> lp_worker{};  // LP -> global worker (rank * threads + worker)
+  void even_blocks();                 // the blocks at the start
+  void set_blocks(std::vector<LpId> first);
+  unsigned global_worker_of_lp(LpId l) const { return lp_worker[l]; }
+  unsigned rank_of_lp(LpId l) const { return lp_worker[l] / threads; }
   bool local(ActorId a) const { return rank_of_lp(lp_of[a]) == rank; }
+  // LPs moved from one process to another at segment ends, over the run; segment ends so far.
+  std::uint64_t rank_moves = 0;
+  std::uint64_t segments_ended = 0;
   // Threads that may share this machine and spin while they wait: every rank's workers
   // (mpirun -np R on one host) and, with kernel.mpi_progress = "thread", each rank's progress
   // thread. The spin policy (spin_policy.hpp) compares it with the cores.
@@ -252,6 +265,20 @@ RunStats run_lockstep(Setup& setup);
 RunStats run_optimistic(Setup& setup);
 // RunOptions::checkpoint_every or resume: segments of the chosen mode, checkpoints between them.
 RunStats run_segmented(Setup& setup);
+
+// LPs that move between processes (rank_balance.cpp). balanced_blocks: where the blocks of LPs
+// (rank r's from first[r] to first[r + 1]) go next, given each process's busy seconds over the
+// last segment and each LP's events committed in it: each process is given a share of the events
+// in proportion to its speed, at least min_lps LPs, and the bounds stay unless that shortens the
+// slowest process's time by more than `gain`. balance_ranks: at a segment's end, every process
+// (with no worker running): rank 0 decides, each process takes in the actors it gains (their
+// states, fingerprint words and pending events, from rank 0) and drops the ones it lost.
+std::vector<LpId> balanced_blocks(std::span<const LpId> first, std::span<const double> busy,
+                                  std::span<const std::uint64_t> lp_events, LpId min_lps,
+                                  double gain);
+void balance_ranks(Setup& setup, const RunStats& part, SegmentOut& out);
+// The segment length of RunOptions::rank_balance_every for this setup (0: LPs stay).
+Time rank_balance_period(const Setup& setup);
 
 // The executor of setup.options.mode (run() and each segment of run_segmented).
 RunStats run_mode(Setup& setup);

@@ -113,8 +113,9 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
   }
   out.put_bytes(last ? setup.model.final_share() : std::vector<std::byte>());
   std::vector<PendingEvent> pending;
-  if (seg != nullptr) {
-    pending = cluster.take_pending();
+  if (seg != nullptr) pending = cluster.take_pending();
+  const bool gather = seg != nullptr && (seg->gather || cut_early);
+  if (gather) {
     out.put(static_cast<std::uint64_t>(pending.size()));
     for (const PendingEvent& p : pending) {
       out.put(p.key);
@@ -181,7 +182,7 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
       add_rollback_cause(t.rollback_causes, std::move(c));
     }
     shares.push_back(in.get_bytes());
-    if (seg == nullptr) continue;
+    if (!gather) continue;
     const auto n = in.get<std::uint64_t>();
     for (std::uint64_t i = 0; i < n; ++i) {
       PendingEvent p;
@@ -216,6 +217,8 @@ RunStats finish_across_processes(Cluster& cluster, Setup& setup, RunStats s,
   if (seg != nullptr) {  // the run in segments finishes the model after the last
     const auto w = fp.words();
     seg->fingerprint.assign(w.begin(), w.end());
+    seg->gathered = gather;
+    if (!gather) seg->pending = std::move(pending);
     sort_pending(seg->pending);
   } else if (cut_early) {
     t.interrupted = true;

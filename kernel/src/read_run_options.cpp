@@ -51,6 +51,9 @@ void read_tuning(Config& c, Tuning& t) {
   t.balance_rounds = count("kernel.tuning.balance_rounds", t.balance_rounds, 1, 1 << 30);
   t.balance_threshold =
       c.get_double("kernel.tuning.balance_threshold", t.balance_threshold, 0.0, 1.0);
+  t.rank_balance_gain =
+      c.get_double("kernel.tuning.rank_balance_gain", t.rank_balance_gain, 0.0, 1.0);
+  t.rank_forced_moves = count("kernel.tuning.rank_forced_moves", t.rank_forced_moves, 0, 1 << 20);
 }
 
 }  // namespace
@@ -80,6 +83,10 @@ RunOptions read_run_options(Config& c) {
   o.mpi_progress = read_enum(c, "kernel.mpi_progress", o.mpi_progress,
                              {MpiProgress::worker, MpiProgress::thread});
   o.balance = c.get_bool("kernel.balance", o.balance);
+  // "auto" (the default): a sixteenth of the run; 0: LPs stay on their process.
+  const std::optional<double> rank_balance =
+      c.get_double_or_word("kernel.rank_balance_every", "auto", 0.0, kInf);
+  o.rank_balance_every = rank_balance ? *rank_balance : RunOptions::kAutoRankBalance;
   o.safe_horizon = c.get_bool("kernel.safe_horizon", o.safe_horizon);
   read_tuning(c, o.tuning);
   // [checkpoint]: the interval here; where they go (dir) and how many are kept (keep) are the

@@ -113,6 +113,7 @@ Setup prepare(Model& model, const RunOptions& options) {
   s.ic = ranks > 1 ? ic : nullptr;
   s.rank = ranks > 1 ? ic->rank() : 0;
   s.ranks = ranks;
+  s.even_blocks();
   switch (options.partition) {
     case Partitioning::block:
       s.lp_of = partition_block(n, lps);
@@ -372,7 +373,8 @@ RunStats run(Model& model, const RunOptions& options) {
       if (in != nullptr) in->stop();
     }
   } stop_inputs{setup.inputs};
-  RunStats s = options.checkpoint_every > 0 || options.resume != nullptr
+  RunStats s = options.checkpoint_every > 0 || options.resume != nullptr ||
+                       detail::rank_balance_period(setup) > 0
                    ? detail::run_segmented(setup)
                    : detail::run_mode(setup);
   if (setup.ranks > 1) s.mpi_progress = options.mpi_progress;
@@ -407,6 +409,7 @@ std::string stats_json(const RunStats& s) {
   j["window"] = s.window;
   j["gvt_rounds"] = s.gvt_rounds;
   j["lp_migrations"] = s.lp_migrations;
+  if (s.ranks > 1) j["rank_lp_moves"] = s.rank_lp_moves;
   j["throttle_rounds"] = s.throttle_rounds;
   j["gvt_violations"] = s.gvt_violations;
   j["events_coasted"] = s.events_coasted;

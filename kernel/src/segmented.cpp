@@ -164,16 +164,21 @@ RunStats run_segmented(Setup& setup) {
   RunStats total = start != nullptr && root ? start->stats : RunStats{};
   const double wall_before = total.wall_seconds;
   const Time end = o.end_time, every = o.checkpoint_every;
+  // Across processes the segments may also end where LPs move between processes; no checkpoint
+  // is taken there.
+  const Time balance_every = rank_balance_period(setup);
+  const auto next_multiple = [](Time t, Time every) {
+    Time next = (std::floor(t / every) + 1.0) * every;
+    while (!(next > t)) next += every;  // rounding must not give an empty segment
+    return next;
+  };
   Time t = start != nullptr ? start->time : 0.0;
   Checkpoint current;
   SegmentOut out;
   for (;;) {
-    Time seg_end = end;
-    if (every > 0) {
-      Time next = (std::floor(t / every) + 1.0) * every;
-      while (!(next > t)) next += every;  // rounding must not give an empty segment
-      seg_end = std::min(end, next);
-    }
+    const Time checkpoint_end = every > 0 ? std::min(end, next_multiple(t, every)) : end;
+    Time seg_end = checkpoint_end;
+    if (balance_every > 0) seg_end = std::min(seg_end, next_multiple(t, balance_every));
     setup.options.end_time = seg_end;
     // The optimistic executor's state-saving epochs count from zero in each segment: an epoch
     // left from the last one could pass for a state saved in this one.
@@ -181,6 +186,7 @@ RunStats run_segmented(Setup& setup) {
       if (a != nullptr) a->saved_epoch_ = ~std::uint64_t{0};
     setup.start = start;
     out = SegmentOut{};
+    out.gather = every > 0 && seg_end == checkpoint_end && seg_end < end;
     setup.out = &out;
     const RunStats part = run_mode(setup);
     add_counts(total, part);
@@ -197,8 +203,10 @@ RunStats run_segmented(Setup& setup) {
       }
       break;
     }
-    if (!root) {  // what this process needs of the checkpoint: its own pending events
-      if (interrupted) {
+    const bool checkpoint = interrupted || (every > 0 && seg_end == checkpoint_end);
+    if (balance_every > 0 && !interrupted) balance_ranks(setup, part, out);
+    if (!root || !checkpoint) {  // what this process needs for the next segment
+      if (!root && interrupted) {
         total.interrupted = true;
         total.gvt_reached = at;
         break;
@@ -243,6 +251,7 @@ RunStats run_segmented(Setup& setup) {
   setup.profile = nullptr;
   finish_stats(total, setup, t0);
   total.ranks = setup.ranks;
+  total.rank_lp_moves = setup.rank_moves;
   for (const RankStats& r : total.per_rank)
     total.peak_rss_mb = std::max(total.peak_rss_mb, r.peak_rss_mb);
   total.wall_seconds += wall_before;

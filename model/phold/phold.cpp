@@ -126,6 +126,24 @@ void PholdModel::build_only(const std::function<bool(ActorId)>& local) {
   if (!built_) build(local);
 }
 
+// An actor's constructor sets nothing but its state, which the kernel restores.
+void PholdModel::rebuild_only(const std::function<bool(ActorId)>& local) {
+  if (!built_) return build(local);
+  std::erase_if(owned_, [&](const std::unique_ptr<ActorBase>& a) {
+    if (local(a->id())) return false;
+    ptrs_[a->id()] = nullptr;
+    return true;
+  });
+  for (std::uint32_t i = 0; i < params_.actors; ++i) {
+    if (ptrs_[i] != nullptr || !local(i)) continue;
+    if (params_.state_bytes > 0)
+      owned_.push_back(std::make_unique<BigActor>(params_));
+    else
+      owned_.push_back(std::make_unique<SmallActor>(params_));
+    ptrs_[i] = owned_.back().get();
+  }
+}
+
 // Each built actor's id and final state (what finish() digests).
 std::vector<std::byte> PholdModel::final_share() const {
   std::vector<std::byte> out;

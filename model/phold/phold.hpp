@@ -53,6 +53,8 @@ class PholdModel final : public Model {
   std::span<ActorBase* const> actors() override;
   std::size_t actor_count() const override { return params_.actors; }
   void build_only(const std::function<bool(ActorId)>& local) override;
+  bool relocatable() const override { return true; }
+  void rebuild_only(const std::function<bool(ActorId)>& local) override;
   std::vector<std::byte> final_share() const override;
   void absorb_share(std::span<const std::byte> share) override;
   Time lookahead() const override { return params_.lookahead; }

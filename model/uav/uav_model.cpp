@@ -104,21 +104,28 @@ UavModel::UavModel(const Params& p, const RunOptions& options, std::string listi
 void UavModel::build(const std::function<bool(ActorId)>& local) {
   const Layout& l = sc_.layout;
   owned_.resize(l.actors());
-  auto want = [&](ActorId id) { return !local || local(id); };
+  // Builds an actor wanted and not built yet, destroys one built and no longer wanted (a rebuild:
+  // rebuild_only).
+  auto place = [&](ActorId id, auto&& make) {
+    if (local && !local(id))
+      owned_[id].reset();
+    else if (!owned_[id])
+      owned_[id] = make();
+  };
   for (std::uint32_t i = 0; i < l.uavs; ++i)
-    if (want(l.uav(i))) owned_[l.uav(i)] = std::make_unique<UavActor>(sc_, i);
+    place(l.uav(i), [&] { return std::make_unique<UavActor>(sc_, i); });
   for (std::uint32_t j = 0; j < l.targets; ++j)
-    if (want(l.target(j))) owned_[l.target(j)] = std::make_unique<TargetActor>(sc_, j);
+    place(l.target(j), [&] { return std::make_unique<TargetActor>(sc_, j); });
   for (std::uint32_t k = 0; k < l.obstacles(); ++k)
-    if (want(l.obstacle(k))) owned_[l.obstacle(k)] = std::make_unique<ObstacleActor>(sc_, k);
-  if (want(l.gcs())) owned_[l.gcs()] = std::make_unique<GcsActor>(sc_);
-  if (want(l.abs())) owned_[l.abs()] = std::make_unique<AbsActor>(sc_);
+    place(l.obstacle(k), [&] { return std::make_unique<ObstacleActor>(sc_, k); });
+  place(l.gcs(), [&] { return std::make_unique<GcsActor>(sc_); });
+  place(l.abs(), [&] { return std::make_unique<AbsActor>(sc_); });
   for (std::uint32_t c = 0; c < l.sensor_cells; ++c)
-    if (want(l.sensor(c))) owned_[l.sensor(c)] = std::make_unique<SensorCellActor>(sc_, c);
+    place(l.sensor(c), [&] { return std::make_unique<SensorCellActor>(sc_, c); });
   for (std::uint32_t c = 0; c < l.broker_cells; ++c)
-    if (want(l.broker(c))) owned_[l.broker(c)] = std::make_unique<BrokerCellActor>(sc_, c);
+    place(l.broker(c), [&] { return std::make_unique<BrokerCellActor>(sc_, c); });
   for (std::uint32_t k = 0; k < l.externals; ++k)
-    if (want(l.external(k))) owned_[l.external(k)] = std::make_unique<ExternalVehicleActor>(sc_, k);
+    place(l.external(k), [&] { return std::make_unique<ExternalVehicleActor>(sc_, k); });
   ptrs_.clear();
   for (auto& a : owned_) ptrs_.push_back(a.get());
   built_ = true;
@@ -131,6 +138,10 @@ std::span<ActorBase* const> UavModel::actors() {
 
 void UavModel::build_only(const std::function<bool(ActorId)>& local) {
   if (built_) throw std::logic_error("uav: build_only() after the actors were built");
+  build(local);
+}
+
+void UavModel::rebuild_only(const std::function<bool(ActorId)>& local) {
   build(local);
 }
 

@@ -46,6 +46,9 @@ class UavModel final : public Model {
   std::size_t actor_count() const override { return sc_.layout.actors(); }
   // Before actors() only (throws std::logic_error after).
   void build_only(const std::function<bool(ActorId)>& local) override;
+  // The actors' constructors read only the scenario, the same on every process.
+  bool relocatable() const override { return true; }
+  void rebuild_only(const std::function<bool(ActorId)>& local) override;
   Time lookahead() const override { return sc_.dt(); }
   // Time-stepped: one slice past GVT keeps every event below the safe horizon (bench/README.md,
   // "The window": 10-20% faster than two slices on 2 cores, and no rollbacks).

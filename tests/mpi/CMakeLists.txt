@@ -19,7 +19,8 @@ set(PHOLD_SHORT --set run.end_time=40 --set phold.actors=1024)
 set(MPI_ENV "ASAN_OPTIONS=detect_leaks=0")
 
 # Under ASan (about ten times slower) a subset: one of each kind.
-set(ASAN_SUBSET phold.R2T2K16 phold.R3T1K12 phold.lookahead0 small.team phold.progress_thread)
+set(ASAN_SUBSET phold.R2T2K16 phold.R3T1K12 phold.lookahead0 small.team phold.progress_thread
+                phold.rank_moves small.rank_moves)
 function(mpi_test name ranks threads)
   if(UAVWARP_SANITIZE STREQUAL "address" AND NOT name IN_LIST ASAN_SUBSET)
     return()
@@ -49,6 +50,25 @@ mpi_test(phold.progress_thread 2 2 ${PHOLD} 2 2 16 ${PHOLD_SHORT}
          --set "kernel.mpi_progress=\"thread\"")
 mpi_test(phold.progress_thread.segments 3 1 ${PHOLD} 3 1 12 ${PHOLD_SHORT}
          --set "kernel.mpi_progress=\"thread\"" --checkpoint-every 7 --seed 5)
+
+# LPs moving between processes at segment ends (kernel.rank_balance_every; forced, so that they
+# move whatever the speeds): back and forth across each bound, with rollbacks across processes,
+# with several workers per process, with checkpoints between the moves, and on the UAV model.
+set(MOVES --set kernel.tuning.rank_forced_moves=3)
+mpi_test(phold.rank_moves 3 1 ${PHOLD} 3 1 12 ${PHOLD_SHORT} ${MOVES}
+         --set kernel.rank_balance_every=3)
+mpi_test(phold.rank_moves.T2 2 2 ${PHOLD} 2 2 16 ${PHOLD_SHORT} ${MOVES}
+         --set kernel.rank_balance_every=2.5 --set phold.remote=1.0 --seed 9)
+mpi_test(phold.rank_moves.checkpoints 2 1 ${PHOLD} 2 1 12 ${PHOLD_SHORT} ${MOVES}
+         --set kernel.rank_balance_every=3 --checkpoint-every 7 --set phold.state_bytes=64)
+mpi_test(small.rank_moves 2 1 ${SMALL} 2 1 12 --set "uav.strategy=\"team\"" ${MOVES}
+         --set kernel.rank_balance_every=400 --set kernel.window=0 --seed 4)
+foreach(t phold.rank_moves phold.rank_moves.T2 phold.rank_moves.checkpoints small.rank_moves)
+  if(TEST mpi.${t})
+    set_tests_properties(mpi.${t} PROPERTIES ENVIRONMENT
+                         "${MPI_ENV};UAVWARP_EXPECT_RANK_MOVES=1")
+  endif()
+endforeach()
 
 # The UAV model, each strategy: unbounded optimism (rollbacks across processes) and the
 # model's own window (every event below the safe horizon).

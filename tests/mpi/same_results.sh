@@ -2,7 +2,8 @@
 # A run across processes gives what one process gives: runs CONFIG sequentially in one process,
 # then optimistically under mpirun with RANKS processes of THREADS workers and LPS LPs, and
 # compares the fingerprint, the committed message log and every output file; checks that events
-# and anti-messages did cross between the processes and that rollbacks happened.
+# and anti-messages did cross between the processes and that rollbacks happened (and, with
+# UAVWARP_EXPECT_RANK_MOVES=1, that LPs moved between the processes).
 #   same_results.sh UAVWARP CONFIG RANKS THREADS LPS [run options, e.g. --set KEY=VALUE ...]
 set -euo pipefail
 bin=$1 config=$2 ranks=$3 threads=$4 lps=$5
@@ -54,6 +55,9 @@ if ranks > 1:
           f"{sum(r['messages_sent'] for r in per)}")
     if os.environ.get("UAVWARP_EXPECT_ROLLBACKS", "1") == "1" and (many["rollbacks"] == 0 or crossing_antis == 0):
         fail.append("no rollback, or no anti-message between processes: the test proves nothing")
+    if os.environ.get("UAVWARP_EXPECT_RANK_MOVES") == "1" and many.get("rank_lp_moves", 0) == 0:
+        fail.append("no LP moved between processes: the test proves nothing")
+    print(f"LPs moved between processes: {many.get('rank_lp_moves')}")
 # The profile has rows of every worker of every process, by global worker number, and of every LP.
 rows = list(csv.DictReader(open(f"{work}/many.profile.csv")))
 workers = {int(r["worker"]) for r in rows if r["kind"] == "worker"}

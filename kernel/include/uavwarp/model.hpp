@@ -125,6 +125,14 @@ class Model {
   // those, and actors() then holds nullptr in the others' places (a model that does not builds
   // every actor, and the kernel runs only its own). partition() must not need the actors.
   virtual void build_only(const std::function<bool(ActorId)>& local) { (void)local; }
+  // LPs that move between processes (RunOptions::rank_balance_every): between two segments of the
+  // run, with no worker running, this process's actors become those for which `local(id)` is
+  // true. The model builds the ones it lacks, as build_only() would (the kernel then restores
+  // their committed state: whatever a constructor sets that the state does not hold must be the
+  // same on every process), and destroys the ones it no longer runs; actors() shows the change.
+  // A model that overrides it says so with relocatable(); for others the LPs stay where they are.
+  virtual bool relocatable() const { return false; }
+  virtual void rebuild_only(const std::function<bool(ActorId)>& local) { (void)local; }
   // After the run, on every process: what finish() needs of this process's actors, as bytes
   // (PHOLD: their final states; the UAV model: their message counters). The process that
   // finishes the run (rank 0) is handed every process's share, its own included, in rank order,

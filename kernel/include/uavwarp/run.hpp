@@ -121,6 +121,15 @@ struct RunOptions {
   // long stops the run (another process stopped answering: stopped, swapping, a lost host);
   // 0 = never. A run of one process has no use for it (its rounds cannot stall that way).
   double watchdog_seconds = 60.0;
+  // Across processes: LPs move between processes while the run goes on, so that a process on a
+  // slower core (or a busier host) is given less work. The run goes in segments this long in
+  // virtual time (as checkpoints do); at each end every process's speed over the segment (events
+  // committed per busy second) sets where the blocks of LPs begin and end for the next. 0 = never
+  // (the blocks stay even); kAutoRankBalance = a sixteenth of the run. Needs a model that can be
+  // checkpointed and can rebuild its actors (Model::relocatable); others keep their blocks. Speed
+  // only, never results.
+  static constexpr double kAutoRankBalance = -1.0;
+  Time rank_balance_every = kAutoRankBalance;
   // A live view (`uavwarp run --serve`): called about twice a second on the thread that delivers
   // committed output, right after it delivered every record below report.gvt, so that the
   // model's committed state (Model::live_state) is that of report.gvt. Null: never.
@@ -181,6 +190,7 @@ struct RunStats {
   std::uint64_t gvt_rounds = 0;
   std::uint64_t throttle_rounds = 0;
   std::uint64_t lp_migrations = 0;  // optimistic mode: LPs moved between workers (balance)
+  std::uint64_t rank_lp_moves = 0;  // across processes: LPs moved between processes
   double efficiency = 1.0;
   double wall_seconds = 0;
   double committed_events_per_second = 0;

@@ -42,6 +42,13 @@ struct Tuning {
   // LP moves back and forth with the noise of a shared machine.
   unsigned balance_rounds = 64;
   double balance_threshold = 0.1;
+  // Across processes (RunOptions::rank_balance_every): the share of the slowest process's time
+  // that new bounds between the processes' blocks of LPs must save before LPs move; less and LPs
+  // move back and forth with the noise of the measurement.
+  double rank_balance_gain = 0.03;
+  // Tests: at every segment end, this many LPs cross one bound between two processes' blocks
+  // whatever the speeds (the bound and the direction change from one segment end to the next).
+  unsigned rank_forced_moves = 0;
 };
 
 }  // namespace uavwarp
