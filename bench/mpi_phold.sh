@@ -5,8 +5,9 @@
 # repetitions interleaved (this machine's speed drifts). Kernel wall time from stats.json.
 #   bench/mpi_phold.sh [UAVWARP] [REPS] [CONFIG] [RxT ...] [-- run options, e.g. --set K=V]
 #   (default RxT: 2x1; RxTp: the same with a progress thread per process,
-#   kernel.mpi_progress = "thread"; RxTs, RxTps: LPs kept on their process,
-#   kernel.rank_balance_every = 0; any config, e.g. configs/large.toml -- --set run.end_time=2000)
+#   kernel.mpi_progress = "thread"; RxTb, RxTpb: LPs moving between the processes every
+#   $UAVWARP_RANK_BALANCE_EVERY of virtual time, default 25, a sixteenth of PHOLD's run;
+#   any config, e.g. configs/large.toml -- --set run.end_time=2000)
 # Prints one row per configuration: median wall seconds, committed events/s, efficiency,
 # x sequential (median of per-repetition ratios), bytes sent between processes per committed event.
 set -euo pipefail
@@ -37,8 +38,8 @@ for rep in $(seq "$reps"); do
   run_one 1x1 "$rep" "$bin" run "$config" --mode optimistic --threads 1
   run_one 1x2 "$rep" "$bin" run "$config" --mode optimistic --threads 2
   for l in "${layouts[@]}"; do
-    r=${l%x*} t=${l#*x} progress=worker balance=auto
-    if [ "${t%s}" != "$t" ]; then t=${t%s} balance=0; fi
+    r=${l%x*} t=${l#*x} progress=worker balance=0
+    if [ "${t%b}" != "$t" ]; then t=${t%b} balance=${UAVWARP_RANK_BALANCE_EVERY:-25}; fi
     if [ "${t%p}" != "$t" ]; then t=${t%p} progress=thread; fi
     run_one "$l" "$rep" "${mpi[@]}" -np "$r" "$bin" run "$config" --mode optimistic --threads "$t" \
       --set "kernel.mpi_progress=\"$progress\"" --set "kernel.rank_balance_every=$balance"

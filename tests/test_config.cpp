@@ -331,14 +331,14 @@ TEST(ConfigTest, RunOptionsDefaults) {
   EXPECT_EQ(o.memory_mb, 0.0);
   EXPECT_EQ(o.gvt_interval, 1024u);
   EXPECT_TRUE(o.balance);
-  EXPECT_EQ(o.rank_balance_every, uavwarp::RunOptions::kAutoRankBalance);
+  EXPECT_EQ(o.rank_balance_every, 0.0);
   const std::string l = c.listing();
   for (const char* line :
        {"end_time = 100.0  # default", "seed = 1  # default", "mode = \"sequential\"  # default",
         "threads = 1  # default", "lps = 0  # default", "partition = \"block\"  # default",
         "checkpoint_interval = 1  # default", "window = \"auto\"  # default",
         "memory_mb = 0.0  # default", "gvt_interval = 1024  # default", "balance = true  # default",
-        "rank_balance_every = \"auto\"  # default"})
+        "rank_balance_every = 0.0  # default"})
     EXPECT_NE(l.find(line), std::string::npos) << line << "\n" << l;
   EXPECT_NE(l.find("[run]\nend_time"), std::string::npos) << l;
   EXPECT_NE(l.find("[kernel]\nmode"), std::string::npos) << l;
@@ -352,7 +352,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
       "checkpoint_interval = 0\nwindow = 2.5\nadaptive_window = false\nmemory_mb = 512\n"
       "gvt_interval = 100\nbalance = false\nsafe_horizon = false\nwatchdog_seconds = 5\n"
       "mpi_progress = \"thread\"\nrank_balance_every = 12.5\n"
-      "[kernel.tuning]\nburst = 3\nbatch = 7\nflush_every = 99\nhint_every = 64\n"
+      "[kernel.tuning]\nburst = 3\nbatch = 7\nflush_every = 99\nhint_every = 64\nprobe_every = 8\n"
       "ring_slots = 16\nspin = 10\nbarrier_spin = 20\nlead_decrease = 0.75\n"
       "lead_increase = 0.5\nlead_min = 0.5\nlead_max = 8\nbalance_rounds = 32\n"
       "balance_threshold = 0.2\nrank_balance_gain = 0.05\nrank_forced_moves = 2\n"
@@ -363,6 +363,7 @@ TEST(ConfigTest, RunOptionsReadsEveryKey) {
   EXPECT_EQ(t.batch, 7u);
   EXPECT_EQ(t.flush_every, 99u);
   EXPECT_EQ(t.hint_every, 64u);
+  EXPECT_EQ(t.probe_every, 8u);
   EXPECT_EQ(t.ring_slots, 16u);
   EXPECT_EQ(t.spin, 10u);
   EXPECT_EQ(t.barrier_spin, 20u);

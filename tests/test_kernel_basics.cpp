@@ -1365,3 +1365,24 @@ TEST(RankBalance, BlocksFollowTheSpeeds) {
       balanced_blocks(std::vector<LpId>{0, 4, 8}, std::vector<double>{0.0, 1.0}, even, 1, 0.03),
       (std::vector<LpId>{0, 4, 8}));
 }
+
+// A bound between two processes' blocks moves only when two segments in a row asked for it to
+// move the same way, and only as far as the nearer of the two asked.
+TEST(RankBalance, BoundsMoveOnlyWhenTwoSegmentsAgree) {
+  using uavwarp::LpId;
+  using uavwarp::detail::confirmed_blocks;
+  using V = std::vector<LpId>;
+  // No earlier proposal (the first segment): nothing moves.
+  EXPECT_EQ(confirmed_blocks(V{0, 32, 64}, V{}, V{0, 27, 64}), (V{0, 32, 64}));
+  // Both ask down: as far as the nearer (30, not 27).
+  EXPECT_EQ(confirmed_blocks(V{0, 32, 64}, V{0, 30, 64}, V{0, 27, 64}), (V{0, 30, 64}));
+  // Both ask up.
+  EXPECT_EQ(confirmed_blocks(V{0, 32, 64}, V{0, 40, 64}, V{0, 36, 64}), (V{0, 36, 64}));
+  // One segment's spike asks one way, the next the other: nothing moves.
+  EXPECT_EQ(confirmed_blocks(V{0, 32, 64}, V{0, 27, 64}, V{0, 38, 64}), (V{0, 32, 64}));
+  // One asks to stay: nothing moves.
+  EXPECT_EQ(confirmed_blocks(V{0, 32, 64}, V{0, 32, 64}, V{0, 38, 64}), (V{0, 32, 64}));
+  // Three processes: each bound on its own.
+  EXPECT_EQ(confirmed_blocks(V{0, 10, 20, 30}, V{0, 8, 24, 30}, V{0, 12, 22, 30}),
+            (V{0, 10, 22, 30}));
+}

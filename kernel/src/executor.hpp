@@ -80,6 +80,7 @@ struct Setup {
   // LPs moved from one process to another at segment ends, over the run; segment ends so far.
   std::uint64_t rank_moves = 0;
   std::uint64_t segments_ended = 0;
+  std::vector<LpId> proposed{};  // the bounds the last segment's speeds asked for (rank 0)
   // Threads that may share this machine and spin while they wait: every rank's workers
   // (mpirun -np R on one host) and, with kernel.mpi_progress = "thread", each rank's progress
   // thread. The spin policy (spin_policy.hpp) compares it with the cores.
@@ -276,6 +277,10 @@ RunStats run_segmented(Setup& setup);
 std::vector<LpId> balanced_blocks(std::span<const LpId> first, std::span<const double> busy,
                                   std::span<const std::uint64_t> lp_events, LpId min_lps,
                                   double gain);
+// confirmed_blocks: the bounds to move to, given the bounds now and what the last two segments'
+// speeds asked for: a bound moves only where both asked the same way, as far as the nearer.
+std::vector<LpId> confirmed_blocks(std::span<const LpId> now, std::span<const LpId> before,
+                                   std::span<const LpId> proposed);
 void balance_ranks(Setup& setup, const RunStats& part, SegmentOut& out);
 // The segment length of RunOptions::rank_balance_every for this setup (0: LPs stay).
 Time rank_balance_period(const Setup& setup);

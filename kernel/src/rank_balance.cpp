@@ -10,6 +10,7 @@
 // which builds them (Model::rebuild_only) and restores them; the old one drops them. Nothing the
 // next segment does depends on where an LP ran before, so results are those of a run without moves.
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 
 #include "executor.hpp"
@@ -71,6 +72,27 @@ std::vector<LpId> balanced_blocks(std::span<const LpId> first, std::span<const d
   return out;
 }
 
+// A single segment's speeds are noisy: on the development VM a process was held up for 50 ms
+// now and then (its core lent elsewhere), which made it look half as fast for one segment, and
+// moving LPs on that moved them back after the next. So a bound moves only when two segments in
+// a row asked for it to move the same way, and then only as far as the nearer of the two asked.
+std::vector<LpId> confirmed_blocks(std::span<const LpId> now, std::span<const LpId> before,
+                                   std::span<const LpId> proposed) {
+  std::vector<LpId> next(now.begin(), now.end());
+  if (before.size() != now.size()) return next;
+  for (std::size_t b = 1; b + 1 < now.size(); ++b) {
+    const auto want = [&](LpId p) { return static_cast<std::int64_t>(p) - now[b]; };
+    const std::int64_t x = want(before[b]), y = want(proposed[b]);
+    if ((x > 0 && y > 0) || (x < 0 && y < 0))
+      next[b] = static_cast<LpId>(now[b] + (std::abs(x) < std::abs(y) ? x : y));
+  }
+  // Each bound moved within what one proposal allowed, and proposals keep every block at least
+  // min_lps wide; bounds taken from two proposals could still cross: then none moves.
+  for (std::size_t b = 0; b + 1 < next.size(); ++b)
+    if (!(next[b] < next[b + 1])) return std::vector<LpId>(now.begin(), now.end());
+  return next;
+}
+
 namespace {
 
 // Tests' moves (Tuning::rank_forced_moves): segment end s moves `count` LPs across bound
@@ -94,8 +116,7 @@ Time rank_balance_period(const Setup& setup) {
   if (setup.ranks < 2 || o.mode != Mode::optimistic || !setup.model.relocatable() ||
       !setup.model.resumable() || setup.inputs != nullptr)
     return 0;
-  if (o.rank_balance_every == RunOptions::kAutoRankBalance) return setup.run_end / 16;
-  return std::max(0.0, o.rank_balance_every);
+  return o.rank_balance_every;
 }
 
 void balance_ranks(Setup& setup, const RunStats& part, SegmentOut& out) {
@@ -110,9 +131,12 @@ void balance_ranks(Setup& setup, const RunStats& part, SegmentOut& out) {
     std::vector<std::uint64_t> events(setup.lps);
     for (LpId l = 0; l < setup.lps; ++l) events[l] = part.per_lp[l].committed;
     const Tuning& tuning = setup.options.tuning;
-    std::vector<LpId> next =
+    const std::vector<LpId> proposed =
         balanced_blocks(setup.rank_first, busy, events, setup.threads, tuning.rank_balance_gain);
-    if (tuning.rank_forced_moves > 0) next = forced_blocks(setup, tuning.rank_forced_moves);
+    std::vector<LpId> next = tuning.rank_forced_moves > 0
+                                 ? forced_blocks(setup, tuning.rank_forced_moves)
+                                 : confirmed_blocks(setup.rank_first, setup.proposed, proposed);
+    setup.proposed = proposed;
     if (next != setup.rank_first) {
       const auto b = std::as_bytes(std::span(next));
       bounds.assign(b.begin(), b.end());

@@ -40,6 +40,8 @@ void read_tuning(Config& c, Tuning& t) {
   t.flush_every = count("kernel.tuning.flush_every", t.flush_every, 1, 1 << 30);
   t.hint_every = static_cast<unsigned>(
       c.get_power_of_two("kernel.tuning.hint_every", t.hint_every, 1, 1 << 20));
+  t.probe_every = static_cast<unsigned>(
+      c.get_power_of_two("kernel.tuning.probe_every", t.probe_every, 1, 1 << 20));
   t.ring_slots = static_cast<unsigned>(
       c.get_power_of_two("kernel.tuning.ring_slots", t.ring_slots, 2, 1 << 24));
   t.spin = count("kernel.tuning.spin", t.spin, 0, 1 << 30);
@@ -83,10 +85,8 @@ RunOptions read_run_options(Config& c) {
   o.mpi_progress = read_enum(c, "kernel.mpi_progress", o.mpi_progress,
                              {MpiProgress::worker, MpiProgress::thread});
   o.balance = c.get_bool("kernel.balance", o.balance);
-  // "auto" (the default): a sixteenth of the run; 0: LPs stay on their process.
-  const std::optional<double> rank_balance =
-      c.get_double_or_word("kernel.rank_balance_every", "auto", 0.0, kInf);
-  o.rank_balance_every = rank_balance ? *rank_balance : RunOptions::kAutoRankBalance;
+  o.rank_balance_every =
+      c.get_double("kernel.rank_balance_every", o.rank_balance_every, 0.0, 1e300);
   o.safe_horizon = c.get_bool("kernel.safe_horizon", o.safe_horizon);
   read_tuning(c, o.tuning);
   // [checkpoint]: the interval here; where they go (dir) and how many are kept (keep) are the

@@ -122,14 +122,13 @@ struct RunOptions {
   // 0 = never. A run of one process has no use for it (its rounds cannot stall that way).
   double watchdog_seconds = 60.0;
   // Across processes: LPs move between processes while the run goes on, so that a process on a
-  // slower core (or a busier host) is given less work. The run goes in segments this long in
-  // virtual time (as checkpoints do); at each end every process's speed over the segment (events
-  // committed per busy second) sets where the blocks of LPs begin and end for the next. 0 = never
-  // (the blocks stay even); kAutoRankBalance = a sixteenth of the run. Needs a model that can be
-  // checkpointed and can rebuild its actors (Model::relocatable); others keep their blocks. Speed
-  // only, never results.
-  static constexpr double kAutoRankBalance = -1.0;
-  Time rank_balance_every = kAutoRankBalance;
+  // slower host is given less work. The run goes in segments this long in virtual time (as
+  // checkpoints do); at each end every process's speed over the segment (events committed per
+  // busy second) sets where the blocks of LPs begin and end for the next. 0 (the default) = never:
+  // on the 2-core development machine the segments' ends cost more than the moves gained
+  // (bench/README.md, "2026-12-25"). Needs a model that can be checkpointed and can rebuild its
+  // actors (Model::relocatable); others keep their blocks. Speed only, never results.
+  Time rank_balance_every = 0;
   // A live view (`uavwarp run --serve`): called about twice a second on the thread that delivers
   // committed output, right after it delivered every record below report.gvt, so that the
   // model's committed state (Model::live_state) is that of report.gvt. Null: never.

@@ -19,6 +19,10 @@ struct Tuning {
   // Events between two publications of where a worker is (the adaptive lead's input), a power of
   // two: each is a cache-line transfer, and every 32 events cost a few percent of a PHOLD event.
   unsigned hint_every = 256;
+  // Across processes: drains between two probes of MPI by a busy worker, a power of two (a
+  // waiting worker probes at every drain). A probe costs about a PHOLD event; 4, 16 and 64 ran
+  // PHOLD at 2 processes x 1 worker alike on the development machine.
+  unsigned probe_every = 4;
   // Slots of each ring between two workers, a power of two; what a full ring cannot take waits
   // in the sender's outbox.
   unsigned ring_slots = 4096;

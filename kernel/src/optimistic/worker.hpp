@@ -83,6 +83,7 @@ class Worker final : public Engine {
     burst_ = o.tuning.burst;
     flush_every_ = o.tuning.flush_every;
     hint_mask_ = o.tuning.hint_every - 1;
+    probe_mask_ = o.tuning.probe_every - 1;
     // With a core per worker, a waiting worker spins (about a millisecond) before it yields: on
     // paper.toml at 2 threads the workers wait for each other at every half slice, tens of
     // microseconds each time, and a yield there (a system call, slow under this VM's
@@ -563,7 +564,7 @@ class Worker final : public Engine {
   // other processes, and the traffic.
   bool multi_ = false;
   unsigned drains_ = 0;
-  static constexpr unsigned kProbeMask = 3;  // a busy worker probes every 4th drain
+  unsigned probe_mask_ = 3;     // a busy worker probes every Tuning::probe_every drains
   bool send_recorded_ = false;  // the positive being routed is in its LP's send records
   struct ToProcess {
     std::vector<std::byte> bytes;

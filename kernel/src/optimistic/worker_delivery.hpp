@@ -8,7 +8,7 @@ namespace uavwarp::detail::optimistic {
 inline void Worker::drain() {
   // A probe of MPI costs about as much as a PHOLD event: a busy worker looks every few drains,
   // a waiting one every time.
-  if (multi_ && ((++drains_ & kProbeMask) == 0 || idling_ || flush_every_ == 1))
+  if (multi_ && ((++drains_ & probe_mask_) == 0 || idling_ || flush_every_ == 1))
     receive_from_processes();
   // What the other workers sent is handled one drain after it is taken from the transport: taking
   // it asks for the events' lines (the other core wrote them), and by the next drain, a burst
