@@ -19,6 +19,7 @@
 #include "uavwarp/model.hpp"
 #include "uavwarp/output.hpp"
 #include "uavwarp/run.hpp"
+#include "uavwarp/state.hpp"
 
 namespace uavwarp::detail {
 
@@ -125,6 +126,11 @@ Event* make_event(const PendingEvent& p, Allocate&& allocate) {
 PendingEvent to_pending(const Event& e);
 // An actor's part of a checkpoint: its send and random-stream counters and its saved state.
 void save_actor(const ActorBase& a, Checkpoint::ActorState& s);
+// And back: the counters and the state restored through r; returns the bytes the state read.
+std::size_t restore_actor(ActorBase& a, const Checkpoint::ActorState& s, StateReader& r);
+// An actor's kernel fields at the start of a run (id, LP, fresh random stream and send counter,
+// no saved epoch): prepare() for every actor, a move between processes for one built anew.
+void bind_actor(const Setup& s, ActorBase& a, ActorId id);
 // A checkpoint's body as bytes and back (checkpoint.cpp): how rank 0 hands the checkpoint a run
 // resumes from to the other processes.
 std::vector<std::byte> encode_checkpoint(const Checkpoint& cp);

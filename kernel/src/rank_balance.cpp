@@ -209,15 +209,8 @@ void balance_ranks(Setup& setup, const RunStats& part, SegmentOut& out) {
                           "' did not rebuild actor " + std::to_string(a) + " where it runs");
     if (!here || rank_before(a) == setup.rank) continue;
     const Checkpoint::ActorState& s = in.actors[a];
-    actor->id_ = a;
-    actor->lp_ = setup.lp_of[a];
-    actor->rng_ = Rng(setup.options.seed, a);
-    actor->rng_.set_counter(s.rng_counter);
-    actor->send_seq_ = s.send_seq;
-    actor->saved_epoch_ = ~std::uint64_t{0};
-    reader.reset(s.state.data(), s.state.size());
-    actor->restore_state(reader);
-    if (reader.consumed() != s.state.size())
+    bind_actor(setup, *actor, a);
+    if (restore_actor(*actor, s, reader) != s.state.size())
       throw InternalError("internal error: actor " + std::to_string(a) + " of model '" +
                           std::string(setup.model.name()) + "' read " +
                           std::to_string(reader.consumed()) + " bytes of its " +

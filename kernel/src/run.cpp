@@ -144,16 +144,20 @@ Setup prepare(Model& model, const RunOptions& options) {
                        std::to_string(i));
       continue;
     }
-    a->id_ = static_cast<ActorId>(i);
-    a->send_seq_ = 0;
-    a->rng_ = Rng(options.seed, i);
-    a->lp_ = s.lp_of[i];
-    a->saved_epoch_ = ~std::uint64_t{0};
+    bind_actor(s, *a, static_cast<ActorId>(i));
   }
   s.message_log = !options.message_log_path.empty() || bool(options.on_committed_message);
   s.profile_rows = !options.profile_path.empty() || bool(options.on_live);
   s.run_end = options.end_time;
   return s;
+}
+
+void bind_actor(const Setup& s, ActorBase& a, ActorId id) {
+  a.id_ = id;
+  a.send_seq_ = 0;
+  a.rng_ = Rng(s.options.seed, id);
+  a.lp_ = s.lp_of[id];
+  a.saved_epoch_ = ~std::uint64_t{0};
 }
 
 CommitSink::CommitSink(Model& model, const RunOptions& options, const std::uint64_t* resume_at,

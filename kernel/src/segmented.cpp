@@ -93,13 +93,8 @@ void restore_actors(const Setup& setup, const Checkpoint& cp) {
   StateReader r;
   for (std::size_t i = 0; i < setup.actors.size(); ++i) {
     if (setup.actors[i] == nullptr) continue;  // another process's
-    ActorBase& a = *setup.actors[i];
     const auto& s = cp.actors[i];
-    a.send_seq_ = s.send_seq;
-    a.rng_.set_counter(s.rng_counter);
-    r.reset(s.state.data(), s.state.size());
-    a.restore_state(r);
-    if (r.consumed() != s.state.size())
+    if (restore_actor(*setup.actors[i], s, r) != s.state.size())
       throw CheckpointError("actor " + std::to_string(i) + "'s state in the checkpoint is " +
                             std::to_string(s.state.size()) + " bytes and model '" + model +
                             "' read " + std::to_string(r.consumed()) +
@@ -122,6 +117,14 @@ void save_actors(const Setup& setup, Checkpoint& cp,
 }
 
 }  // namespace
+
+std::size_t restore_actor(ActorBase& a, const Checkpoint::ActorState& s, StateReader& r) {
+  a.send_seq_ = s.send_seq;
+  a.rng_.set_counter(s.rng_counter);
+  r.reset(s.state.data(), s.state.size());
+  a.restore_state(r);
+  return r.consumed();
+}
 
 void save_actor(const ActorBase& a, Checkpoint::ActorState& s) {
   s.send_seq = a.send_seq_;

@@ -104,11 +104,19 @@ Params read_params(Config& c) {
 
 PholdModel::PholdModel(const Params& p) : params_(p) {}
 
+// Builds the actors wanted and not built yet; on a rebuild (rebuild_only) first destroys the ones
+// built and no longer wanted.
 void PholdModel::build(const std::function<bool(ActorId)>& local) {
+  if (!built_) ptrs_.assign(params_.actors, nullptr);
   built_ = true;
-  ptrs_.assign(params_.actors, nullptr);
+  if (local)
+    std::erase_if(owned_, [&](const std::unique_ptr<ActorBase>& a) {
+      if (local(a->id())) return false;
+      ptrs_[a->id()] = nullptr;
+      return true;
+    });
   for (std::uint32_t i = 0; i < params_.actors; ++i) {
-    if (local && !local(i)) continue;
+    if (ptrs_[i] != nullptr || (local && !local(i))) continue;
     if (params_.state_bytes > 0)
       owned_.push_back(std::make_unique<BigActor>(params_));
     else
@@ -128,20 +136,7 @@ void PholdModel::build_only(const std::function<bool(ActorId)>& local) {
 
 // An actor's constructor sets nothing but its state, which the kernel restores.
 void PholdModel::rebuild_only(const std::function<bool(ActorId)>& local) {
-  if (!built_) return build(local);
-  std::erase_if(owned_, [&](const std::unique_ptr<ActorBase>& a) {
-    if (local(a->id())) return false;
-    ptrs_[a->id()] = nullptr;
-    return true;
-  });
-  for (std::uint32_t i = 0; i < params_.actors; ++i) {
-    if (ptrs_[i] != nullptr || !local(i)) continue;
-    if (params_.state_bytes > 0)
-      owned_.push_back(std::make_unique<BigActor>(params_));
-    else
-      owned_.push_back(std::make_unique<SmallActor>(params_));
-    ptrs_[i] = owned_.back().get();
-  }
+  build(local);
 }
 
 // Each built actor's id and final state (what finish() digests).
